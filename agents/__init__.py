@@ -1,0 +1,1 @@
+"""Residual reinforcement-learning agents on Stable-Baselines3 (later issues)."""

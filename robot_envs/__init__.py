@@ -1,0 +1,12 @@
+"""robot_envs: Gymnasium environments for industrial robot arms in PyBullet, with classical baselines.
+
+`import robot_envs` registers the environments under the `robot_envs/` namespace.
+"""
+
+from gymnasium.envs.registration import register
+
+__version__ = "0.1.0"
+
+register(id="robot_envs/JointTracking-v0", entry_point="robot_envs.envs.joint_tracking:JointTrackingEnv")
+
+ENV_IDS = ("robot_envs/JointTracking-v0",)

@@ -1,0 +1,153 @@
+"""The controllers' model of the arm: Pinocchio over the same URDF as the plant, in the notes' quantities.
+
+Every method is a pure function of its arguments (the Pinocchio `Data` is only a workspace). Joint vectors
+are over the movable joints in URDF order; Jacobians are world-aligned (LOCAL_WORLD_ALIGNED) at the
+end-effector frame, rows (linear; angular).
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+import pinocchio as pin
+
+from robot_envs import urdf
+from robot_envs.robots import robot_spec
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class RobotModel:
+    """Rigid-body model of a fixed-base serial arm (Pinocchio model + workspace + end-effector frame)."""
+
+    def __init__(self, model: pin.Model, ee_frame: str, name: str = ""):
+        if not model.existFrame(ee_frame):
+            frames = [f.name for f in model.frames]
+            raise ValueError(f"end-effector frame '{ee_frame}' is not in the model; frames: {', '.join(frames)}")
+        self.pin_model = model
+        self.data = model.createData()
+        self.name = name
+        self.ee_frame = ee_frame
+        self.ee_frame_id = model.getFrameId(ee_frame)
+        self.nq = model.nq
+        self.joint_names = list(model.names)[1:]
+        self.lower = np.array(model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        self.velocity_limit = np.array(model.velocityLimit, dtype=float)
+        self.effort_limit = np.array(model.effortLimit, dtype=float)
+        self._zeros = np.zeros(self.nq)
+
+    # -- construction ----------------------------------------------------------------------------
+    @classmethod
+    def from_urdf(cls, path_or_robot_name: str, inertials: Mapping[str, urdf.LinkInertial] | None = None,
+                  ee_frame: str | None = None) -> "RobotModel":
+        """Build from a robot name (see robot_envs.robots) or a URDF path.
+
+        `inertials` (link name → LinkInertial) replaces the URDF's inertial parameters: the sim layer
+        passes what PyBullet actually simulates, so the model follows the plant without a simulator here."""
+        spec = robot_spec(path_or_robot_name)
+        tree = urdf.parse(spec.urdf_path)
+        urdf.serial_chain(tree, source=f"URDF '{spec.urdf_path}'")
+        if inertials:
+            urdf.set_inertials(tree, inertials)
+        model = pin.buildModelFromXML(urdf.to_string(tree))
+        if model.nq != model.nv or any(j.nq != 1 for j in model.joints[1:]):
+            raise urdf.URDFError(f"'{spec.urdf_path}' has joints with more than one degree of freedom")
+        return cls(model, ee_frame or spec.ee_frame, spec.name)
+
+    def perturbed(self, mass_scale: float = 1.0, payload_mass: float = 0.0, payload_offset=(0.0, 0.0, 0.0),
+                  payload_radius: float = 0.03, inertia_scale: float | None = None, com_shift=(0.0, 0.0, 0.0)) -> "RobotModel":
+        """A wrong-on-purpose copy: link masses ×mass_scale (first moments follow, rotational inertia
+        ×inertia_scale, default = mass_scale), centres of mass shifted by com_shift (m, link frame), and a
+        solid-sphere payload at `payload_offset` in the end-effector frame."""
+        if mass_scale <= 0 or (inertia_scale is not None and inertia_scale <= 0):
+            raise ValueError(f"mass_scale and inertia_scale must be > 0, got {mass_scale}, {inertia_scale}")
+        if payload_mass < 0:
+            raise ValueError(f"payload_mass must be >= 0 kg, got {payload_mass}")
+        inertia_scale = mass_scale if inertia_scale is None else inertia_scale
+        model = pin.Model(self.pin_model)
+        for i in range(1, model.njoints):
+            body = model.inertias[i]
+            model.inertias[i] = pin.Inertia(body.mass * mass_scale, body.lever + np.asarray(com_shift, float), body.inertia * inertia_scale)
+        if payload_mass > 0:
+            frame = model.frames[self.ee_frame_id]
+            sphere = urdf.payload_inertial(payload_mass, payload_radius)
+            local = pin.Inertia(payload_mass, np.asarray(payload_offset, float), np.array(sphere.inertia))
+            model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(local)
+        return RobotModel(model, self.ee_frame, self.name)
+
+    # -- kinematics ------------------------------------------------------------------------------
+    def forward_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """End-effector position p (m) and rotation R in the world frame."""
+        pin.framesForwardKinematics(self.pin_model, self.data, q)
+        placement = self.data.oMf[self.ee_frame_id]
+        return placement.translation.copy(), placement.rotation.copy()
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Geometric Jacobian J(q) (6×n), world-aligned at the end-effector: [ṗ; ω] = J q̇."""
+        return pin.computeFrameJacobian(self.pin_model, self.data, q, self.ee_frame_id, _LWA).copy()
+
+    def analytic_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Analytic Jacobian J_A(q) = blockdiag(I, T⁻¹) J(q) for x = [p; φ], φ = log(R) the rotation vector.
+
+        φ̇ = Jlog3(R) Rᵀ ω (Pinocchio's Jlog3 is the inverse right Jacobian of SO(3)), so T⁻¹ = Jlog3(R) Rᵀ."""
+        jac = self.jacobian(q)
+        rot = self.data.oMf[self.ee_frame_id].rotation
+        out = jac.copy()
+        out[3:] = pin.Jlog3(rot) @ rot.T @ jac[3:]
+        return out
+
+    def jacobian_dot_times_qdot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """J̇(q, q̇) q̇ (6,): the classical end-effector acceleration at q̈ = 0, world-aligned."""
+        pin.forwardKinematics(self.pin_model, self.data, q, qd, self._zeros)
+        acc = pin.getFrameClassicalAcceleration(self.pin_model, self.data, self.ee_frame_id, _LWA)
+        return np.concatenate([acc.linear, acc.angular])
+
+    # -- dynamics --------------------------------------------------------------------------------
+    def inertia_matrix(self, q: np.ndarray) -> np.ndarray:
+        """B(q): joint-space inertia matrix (n×n, symmetric positive definite)."""
+        m = pin.crba(self.pin_model, self.data, q)
+        return np.triu(m) + np.triu(m, 1).T
+
+    def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """C(q, q̇) from the Christoffel symbols, c_ij = Σ_k ½(∂b_ij/∂q_k + ∂b_ik/∂q_j − ∂b_jk/∂q_i) q̇_k,
+        so that Ḃ − 2C is skew-symmetric."""
+        return pin.computeCoriolisMatrix(self.pin_model, self.data, q, qd).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """g(q): gravity torques (n,)."""
+        return pin.computeGeneralizedGravity(self.pin_model, self.data, q).copy()
+
+    def nonlinear_effects(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """n(q, q̇) = C(q, q̇) q̇ + g(q)."""
+        return pin.nonLinearEffects(self.pin_model, self.data, q, qd).copy()
+
+    def inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """τ = B(q) q̈ + n(q, q̇), by the recursive Newton–Euler algorithm."""
+        return pin.rnea(self.pin_model, self.data, q, qd, qdd).copy()
+
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """q̈ = B(q)⁻¹ (τ − n(q, q̇)), by the articulated-body algorithm."""
+        return pin.aba(self.pin_model, self.data, q, qd, tau).copy()
+
+    # -- linear parametrisation ------------------------------------------------------------------
+    def regressor(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Y(q, q̇, q̈) (n × 10n) with τ = Y π."""
+        return pin.computeJointTorqueRegressor(self.pin_model, self.data, q, qd, qdd).copy()
+
+    def slotine_li_regressor(self, q: np.ndarray, qd: np.ndarray, qd_r: np.ndarray, qdd_r: np.ndarray) -> np.ndarray:
+        """Y(q, q̇, q̇_r, q̈_r) with Y π = B(q) q̈_r + C(q, q̇) q̇_r + g(q) (Christoffel C).
+
+        C(q, a) b is a symmetric bilinear form Γ(a, b) with Γ(v, v) = C(q, v) v, so by polarisation
+        Γ(q̇, q̇_r) = ¼[Γ(q̇+q̇_r, q̇+q̇_r) − Γ(q̇−q̇_r, q̇−q̇_r)]; each term is a regressor at q̈ = 0."""
+        m, d = self.pin_model, self.data
+        y = pin.computeJointTorqueRegressor(m, d, q, self._zeros, qdd_r).copy()
+        y += 0.25 * pin.computeJointTorqueRegressor(m, d, q, qd + qd_r, self._zeros)
+        y -= 0.25 * pin.computeJointTorqueRegressor(m, d, q, qd - qd_r, self._zeros)
+        return y
+
+    def parameters(self) -> np.ndarray:
+        """π (10n): per body [m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz] (I about the joint
+        frame origin), bodies as Pinocchio merges them (fixed links join their parent)."""
+        return np.concatenate([self.pin_model.inertias[i].toDynamicParameters() for i in range(1, self.pin_model.njoints)])

@@ -1,0 +1,84 @@
+"""The robots robot_envs knows by name, and how any fixed-base serial-arm URDF becomes one.
+
+| name                  | URDF                                                   | DoF | end-effector frame  |
+|-----------------------|--------------------------------------------------------|-----|---------------------|
+| `panda`               | pybullet_data Panda, fingers fixed, inertials of Gaz et al. 2019 | 7 | `panda_grasptarget` |
+| `panda_pybullet_data` | pybullet_data Panda, fingers fixed, its placeholder inertials    | 7 | `panda_grasptarget` |
+| `kuka_iiwa`           | pybullet_data `kuka_iiwa/model.urdf`                   | 7   | `lbr_iiwa_link_7`   |
+| a path to a `.urdf`   | the file as it is                                      | any | the tip link        |
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import pybullet_data
+
+from robot_envs import urdf
+from robot_envs.assets.panda_inertial import PANDA_INERTIAL
+
+PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A robot: where its URDF is, which frame is the end effector, and a nominal posture q₀ (rad)."""
+
+    name: str
+    urdf_path: str
+    ee_frame: str
+    home: tuple[float, ...] = field(default=())
+
+    def home_posture(self, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """q₀: the documented posture, or the middle of the joint range for a URDF given by path."""
+        if self.home:
+            return np.array(self.home, dtype=float)
+        lo = np.where(np.isfinite(lower), lower, -np.pi)
+        hi = np.where(np.isfinite(upper), upper, np.pi)
+        return 0.5 * (lo + hi)
+
+
+def _panda_urdf(realistic_inertials: bool) -> str:
+    src = os.path.join(pybullet_data.getDataPath(), "franka_panda", "panda.urdf")
+    tree = urdf.parse(src)
+    urdf.absolutize_meshes(tree, os.path.dirname(src))
+    urdf.fix_joints(tree, PANDA_FINGERS)
+    if realistic_inertials:
+        table = {name: urdf.inertial_from_table(m, c, i) for name, (m, c, i) in PANDA_INERTIAL.items()}
+    else:
+        # Massless frames in pybullet_data still carry 0.1 kg·m² of rotational inertia; drop it.
+        table = {name: urdf.inertial_from_table(0.0, (0, 0, 0), (0,) * 6) for name in ("panda_link8", "panda_grasptarget")}
+    urdf.set_inertials(tree, table)
+    return urdf.write_cached(tree, "panda" if realistic_inertials else "panda_pybullet_data")
+
+
+def _kuka_urdf() -> str:
+    return os.path.join(pybullet_data.getDataPath(), "kuka_iiwa", "model.urdf")
+
+
+_BUILDERS = {
+    "panda": (lambda: _panda_urdf(True), "panda_grasptarget", (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)),
+    "panda_pybullet_data": (lambda: _panda_urdf(False), "panda_grasptarget", (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)),
+    "kuka_iiwa": (_kuka_urdf, "lbr_iiwa_link_7", (0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0)),
+}
+
+ROBOT_NAMES = tuple(_BUILDERS)
+
+
+@lru_cache(maxsize=None)
+def robot_spec(robot: str) -> RobotSpec:
+    """Resolve a robot name or URDF path; unknown names and missing or invalid files raise, naming the choices."""
+    if robot in _BUILDERS:
+        build, ee, home = _BUILDERS[robot]
+        return RobotSpec(robot, build(), ee, home)
+    if not isinstance(robot, (str, os.PathLike)):
+        raise TypeError(f"robot must be a name ({', '.join(ROBOT_NAMES)}) or a path to a URDF file, not {type(robot).__name__}")
+    robot = str(robot)
+    if not (robot.endswith(".urdf") or os.sep in robot):
+        raise ValueError(f"unknown robot '{robot}'; choose one of: {', '.join(ROBOT_NAMES)}, or give a path to a .urdf file")
+    tree = urdf.parse(robot)
+    urdf.serial_chain(tree, source=f"URDF '{robot}'")
+    return RobotSpec(os.path.splitext(os.path.basename(robot))[0], os.path.abspath(robot), urdf.tip_link(tree))

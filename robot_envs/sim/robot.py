@@ -1,0 +1,129 @@
+"""A torque-controlled fixed-base arm in a World.
+
+At load: inertias from the URDF (URDF_USE_INERTIA_FROM_FILE), the default velocity motors disabled, link
+linear/angular damping and joint damping set to zero, so that what PyBullet integrates is exactly
+B(q)q̈ + C(q,q̇)q̇ + g(q) = τ. PyBullet does not clip TORQUE_CONTROL: `apply_torque` clips to the effort
+limits and returns what it applied.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from robot_envs import urdf
+from robot_envs.sim.world import World
+
+
+@dataclass(frozen=True)
+class RobotLimits:
+    """Joint limits read from the URDF: position (rad or m), velocity (rad/s), effort (N·m or N)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+class Robot:
+    def __init__(self, world: World, urdf_path: str, base_position=(0.0, 0.0, 0.0)):
+        self.world = world
+        self.urdf_path = urdf_path
+        cid = world.client
+        self._cid = cid
+        self.joint_names = urdf.serial_chain(urdf.parse(urdf_path), source=f"URDF '{urdf_path}'")
+        try:
+            self.body = pb.loadURDF(urdf_path, base_position, useFixedBase=True, flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        except pb.error as exc:
+            raise urdf.URDFError(f"PyBullet could not load '{urdf_path}': {exc}") from exc
+        n_links = pb.getNumJoints(self.body, physicsClientId=cid)
+        infos = [pb.getJointInfo(self.body, j, physicsClientId=cid) for j in range(n_links)]
+        self.link_index = {info[12].decode(): j for j, info in enumerate(infos)}
+        self.link_index[pb.getBodyInfo(self.body, physicsClientId=cid)[0].decode()] = -1
+        by_name = {info[1].decode(): info for info in infos}
+        self.joint_indices = [by_name[name][0] for name in self.joint_names]
+        self.dof = len(self.joint_indices)
+        movable = [info for info in infos if info[2] != pb.JOINT_FIXED]
+        lower = np.array([by_name[n][8] for n in self.joint_names], dtype=float)
+        upper = np.array([by_name[n][9] for n in self.joint_names], dtype=float)
+        # PyBullet reports lower > upper for continuous joints (no limit).
+        unlimited = lower > upper
+        lower[unlimited], upper[unlimited] = -np.inf, np.inf
+        self.limits = RobotLimits(
+            lower=lower,
+            upper=upper,
+            velocity=np.array([by_name[n][11] for n in self.joint_names], dtype=float),
+            effort=np.array([by_name[n][10] for n in self.joint_names], dtype=float),
+        )
+        if len(movable) != self.dof:
+            raise urdf.URDFError(f"PyBullet found {len(movable)} movable joints in '{urdf_path}' but the URDF's chain has {self.dof}")
+        if np.any(self.limits.effort <= 0):
+            bad = [n for n, e in zip(self.joint_names, self.limits.effort) if e <= 0]
+            raise urdf.URDFError(f"joints {bad} of '{urdf_path}' have no positive effort limit; torque control needs one")
+        for link in [-1] + list(range(n_links)):
+            pb.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=cid)
+        self.set_coulomb_friction(np.zeros(self.dof))
+        self._get_states = pb.getJointStates
+        self._set_motors = pb.setJointMotorControlArray
+        self._lo, self._hi = -self.limits.effort, self.limits.effort
+
+    # -- state -------------------------------------------------------------------------------------
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q, q̇) over the movable joints, in URDF order."""
+        states = self._get_states(self.body, self.joint_indices, physicsClientId=self._cid)
+        q = np.fromiter((s[0] for s in states), float, self.dof)
+        qd = np.fromiter((s[1] for s in states), float, self.dof)
+        return q, qd
+
+    def set_state(self, q: np.ndarray, qd: np.ndarray) -> None:
+        for j, qj, vj in zip(self.joint_indices, q, qd):
+            pb.resetJointState(self.body, j, float(qj), float(vj), physicsClientId=self._cid)
+
+    # -- actuation ---------------------------------------------------------------------------------
+    def apply_torque(self, tau: np.ndarray) -> np.ndarray:
+        """Clip τ to ±effort limits, send it for the next step, and return the applied τ."""
+        applied = np.minimum(np.maximum(tau, self._lo), self._hi)
+        self._set_motors(self.body, self.joint_indices, pb.TORQUE_CONTROL, forces=applied, physicsClientId=self._cid)
+        return applied
+
+    def set_coulomb_friction(self, friction: np.ndarray) -> None:
+        """Coulomb friction F_c per joint (N·m), as a zero-velocity motor of bounded force beside torque control."""
+        friction = np.broadcast_to(np.asarray(friction, dtype=float), (self.dof,))
+        pb.setJointMotorControlArray(
+            self.body, self.joint_indices, pb.VELOCITY_CONTROL, targetVelocities=[0.0] * self.dof,
+            forces=[float(f) for f in friction], physicsClientId=self._cid,
+        )
+
+    # -- what PyBullet simulates ------------------------------------------------------------------
+    def inertials(self) -> dict[str, urdf.LinkInertial]:
+        """The inertial parameters PyBullet actually uses for every link, read back after load.
+
+        PyBullet diagonalises each inertia tensor (principal moments + inertial-frame rotation) and may
+        replace values it finds invalid; a model built from these describes the plant that runs."""
+        out = {}
+        for name, link in self.link_index.items():
+            info = pb.getDynamicsInfo(self.body, link, physicsClientId=self._cid)
+            mass, moments, pos, orn = info[0], info[2], info[3], info[4]
+            rot = np.array(pb.getMatrixFromQuaternion(orn), dtype=float).reshape(3, 3)
+            out[name] = urdf.LinkInertial.from_principal(mass, pos, rot, moments)
+        return out
+
+    def link_pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """World position (m) and rotation matrix of a URDF link frame."""
+        index = self.link_index[link]
+        if index == -1:
+            pos, orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=self._cid)
+        else:
+            s = pb.getLinkState(self.body, index, computeForwardKinematics=True, physicsClientId=self._cid)
+            pos, orn = s[4], s[5]
+        return np.array(pos), np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """PyBullet's own inverse dynamics (for cross-checks)."""
+        return np.array(pb.calculateInverseDynamics(self.body, list(map(float, q)), list(map(float, qd)), list(map(float, qdd)), physicsClientId=self._cid))
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """PyBullet's own joint-space inertia matrix (for cross-checks)."""
+        return np.array(pb.calculateMassMatrix(self.body, list(map(float, q)), physicsClientId=self._cid))
