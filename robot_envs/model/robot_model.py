@@ -21,7 +21,7 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 class RobotModel:
     """Rigid-body model of a fixed-base serial arm (Pinocchio model + workspace + end-effector frame)."""
 
-    def __init__(self, model: pin.Model, ee_frame: str, name: str = ""):
+    def __init__(self, model: pin.Model, ee_frame: str, name: str = "", home: np.ndarray | None = None):
         if not model.existFrame(ee_frame):
             frames = [f.name for f in model.frames]
             raise ValueError(f"end-effector frame '{ee_frame}' is not in the model; frames: {', '.join(frames)}")
@@ -37,11 +37,13 @@ class RobotModel:
         self.velocity_limit = np.array(model.velocityLimit, dtype=float)
         self.effort_limit = np.array(model.effortLimit, dtype=float)
         self._zeros = np.zeros(self.nq)
+        #: q₀, the nominal posture at which torque-level gains are converted through diag B(q₀).
+        self.home = np.array(home, dtype=float) if home is not None else np.clip(self._zeros, self.lower, self.upper)
 
     # -- construction ----------------------------------------------------------------------------
     @classmethod
     def from_urdf(cls, path_or_robot_name: str, inertials: Mapping[str, urdf.LinkInertial] | None = None,
-                  ee_frame: str | None = None) -> "RobotModel":
+                  ee_frame: str | None = None, home: np.ndarray | None = None, name: str | None = None) -> "RobotModel":
         """Build from a robot name (see robot_envs.robots) or a URDF path.
 
         `inertials` (link name → LinkInertial) replaces the URDF's inertial parameters: the sim layer
@@ -54,7 +56,8 @@ class RobotModel:
         model = pin.buildModelFromXML(urdf.to_string(tree))
         if model.nq != model.nv or any(j.nq != 1 for j in model.joints[1:]):
             raise urdf.URDFError(f"'{spec.urdf_path}' has joints with more than one degree of freedom")
-        return cls(model, ee_frame or spec.ee_frame, spec.name)
+        lower, upper = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
+        return cls(model, ee_frame or spec.ee_frame, name or spec.name, spec.home_posture(lower, upper) if home is None else home)
 
     def perturbed(self, mass_scale: float = 1.0, payload_mass: float = 0.0, payload_offset=(0.0, 0.0, 0.0),
                   payload_radius: float = 0.03, inertia_scale: float | None = None, com_shift=(0.0, 0.0, 0.0)) -> "RobotModel":
@@ -75,7 +78,7 @@ class RobotModel:
             sphere = urdf.payload_inertial(payload_mass, payload_radius)
             local = pin.Inertia(payload_mass, np.asarray(payload_offset, float), np.array(sphere.inertia))
             model.inertias[frame.parentJoint] = model.inertias[frame.parentJoint] + frame.placement.act(local)
-        return RobotModel(model, self.ee_frame, self.name)
+        return RobotModel(model, self.ee_frame, self.name, self.home)
 
     # -- kinematics ------------------------------------------------------------------------------
     def forward_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -82,10 +82,12 @@ class Robot:
             pb.resetJointState(self.body, j, float(qj), float(vj), physicsClientId=self._cid)
 
     # -- actuation ---------------------------------------------------------------------------------
-    def apply_torque(self, tau: np.ndarray) -> np.ndarray:
-        """Clip τ to ±effort limits, send it for the next step, and return the applied τ."""
+    def apply_torque(self, tau: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
+        """Clip the motor torque τ to ±effort limits and send it (plus an unclipped plant-side disturbance
+        such as friction or torque noise) for the next step; return the clipped motor torque."""
         applied = np.minimum(np.maximum(tau, self._lo), self._hi)
-        self._set_motors(self.body, self.joint_indices, pb.TORQUE_CONTROL, forces=applied, physicsClientId=self._cid)
+        sent = applied if disturbance is None else applied + disturbance
+        self._set_motors(self.body, self.joint_indices, pb.TORQUE_CONTROL, forces=sent, physicsClientId=self._cid)
         return applied
 
     def set_coulomb_friction(self, friction: np.ndarray) -> None:

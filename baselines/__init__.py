@@ -1,0 +1,14 @@
+"""Classical controllers of the course notes, grouped by chapter (`joint`: decentralized and centralized
+joint-space control), and `make(name, model, dt, **gains)`."""
+
+from robot_envs.control import JOINT_CONTROLLERS, make_controller
+
+CONTROLLERS = dict(JOINT_CONTROLLERS)
+
+
+def make(name: str, model, dt: float, **gains):
+    """Build a registered controller by name: `make("computed_torque", model, 1e-3, omega_n=30)`."""
+    return make_controller(name, model, dt, registry=CONTROLLERS, **gains)
+
+
+__all__ = ["CONTROLLERS", "make"]

@@ -1,0 +1,76 @@
+"""Gains from one closed-loop spec: natural frequency ω_n (rad/s) and damping ratio ζ.
+
+Acceleration-level loops (inverse dynamics) use the spec directly; torque-level decentralized loops convert
+it through b = diag B(q₀), the inertia each joint sees at the nominal posture, so every controller aims at
+the same error dynamics s² + 2ζω_n s + ω_n². Loops with an integral action add a real pole at a·ω_n with
+a = 1/(2(ζ+1)) (a = ¼ at ζ = 1): the largest ratio for which the P/PI cascade has real gains, used for the
+PID as well so that the two place the same three poles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Spec:
+    """The closed-loop spec every baseline's default gains derive from."""
+
+    omega_n: float = 10.0
+    zeta: float = 1.0
+
+    def __post_init__(self):
+        if not (self.omega_n > 0 and self.zeta > 0):
+            raise ValueError(f"omega_n and zeta must be > 0, got omega_n={self.omega_n}, zeta={self.zeta}")
+
+
+#: Default spec per robot. ω_n is the largest round value for which torque-level gains from diag B(q₀)
+#: stay discrete-stable at 1 kHz along the default trajectories: max dt·eig(B(q)⁻¹ K_D) ≤ 1.5 (the
+#: Panda's joints 1 and 3 align at q₂ = 0, where B(q)⁻¹ is 60× larger than diag B(q₀)⁻¹ in one
+#: direction). `robot-envs gains` prints the resulting gains; a URDF given by path gets the
+#: conservative fallback.
+ROBOT_SPECS = {
+    "panda": Spec(12.0, 1.0),
+    "kuka_iiwa": Spec(15.0, 1.0),
+    "panda_pybullet_data": Spec(20.0, 1.0),
+}
+FALLBACK_SPEC = Spec(10.0, 1.0)
+
+
+def robot_spec(robot_name: str, omega_n: float | None = None, zeta: float | None = None) -> Spec:
+    """The robot's default spec, with omega_n and/or zeta overridden where given."""
+    base = ROBOT_SPECS.get(robot_name, FALLBACK_SPEC)
+    return Spec(base.omega_n if omega_n is None else omega_n, base.zeta if zeta is None else zeta)
+
+
+def pd(spec: Spec, b=1.0) -> tuple[np.ndarray, np.ndarray]:
+    """K_P = ω_n² b, K_D = 2ζω_n b."""
+    b = np.asarray(b, float)
+    return spec.omega_n**2 * b, 2 * spec.zeta * spec.omega_n * b
+
+
+def integral_pole_ratio(spec: Spec) -> float:
+    """a = 1/(2(ζ+1)): the integral pole sits at a·ω_n."""
+    return 1.0 / (2.0 * (spec.zeta + 1.0))
+
+
+def pid(spec: Spec, b) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(K_P, K_I, K_D) placing b s³ + K_D s² + K_P s + K_I at (s² + 2ζω s + ω²)(s + aω)."""
+    w, z, a, b = spec.omega_n, spec.zeta, integral_pole_ratio(spec), np.asarray(b, float)
+    return b * (1 + 2 * z * a) * w**2, b * a * w**3, b * (2 * z + a) * w
+
+
+def pi_cascade(spec: Spec, b) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(K_P position, K_V velocity, K_I velocity integral) for τ = K_V v_e + K_I ∫v_e, v_e = K_P q̃ + q̄̇ − q̇.
+
+    With k_ff = 1 the loop equals a PID with K_D' = K_V, K_P' = K_V K_P + K_I, K_I' = K_I K_P; matching the
+    PID's poles gives (a+2ζ)k² − (1+2ζa)k + a = 0 for K_P = kω_n, which has the double root
+    k = (1+2ζa)/(2(a+2ζ)) at the chosen a."""
+    w, z, a, b = spec.omega_n, spec.zeta, integral_pole_ratio(spec), np.asarray(b, float)
+    k = (1 + 2 * z * a) / (2 * (a + 2 * z))
+    kp = k * w
+    kv = b * (2 * z + a) * w
+    ki = b * a * w**3 / kp
+    return np.full_like(b, kp), kv, ki

@@ -1,0 +1,288 @@
+"""Joint-space controllers of the notes (decentralized and centralized control).
+
+Notation: q̃ = q̄ − q, q̃̇ = q̄̇ − q̇; b = diag B(q₀). Every class is built as Cls(model, dt, **gains), has
+`reset()` and `__call__(state, reference, residual=None) -> τ` (N·m); a residual torque is added to τ.
+Default gains come from one spec (ω_n, ζ) through baselines.gains.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import solve_continuous_lyapunov
+
+from baselines import gains as G
+from robot_envs.control import JointReference, JointState, build_config
+
+Vector = Optional[Sequence[float]]
+
+
+def _vector(value, n: int, name: str) -> np.ndarray:
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"gain '{name}' must be finite, got {value}")
+    return arr
+
+
+@dataclass(frozen=True)
+class PDGains:
+    """omega_n (rad/s), zeta: the closed-loop spec (default: the robot's, baselines.gains.ROBOT_SPECS); kp (N·m/rad), kd (N·m·s/rad): explicit per-joint
+    torque-level gains that override the spec."""
+
+    omega_n: Optional[float] = None
+    zeta: Optional[float] = None
+    kp: Vector = None
+    kd: Vector = None
+
+
+class _JointController:
+    Gains = PDGains
+    command_space = "torque"
+
+    def __init__(self, model, dt: float, **gains):
+        if not dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {dt}")
+        self.model = model
+        self.dt = float(dt)
+        self.gains = build_config(self.Gains, gains, f"controller {type(self).__name__}")
+        self.spec = G.robot_spec(model.name, self.gains.omega_n, self.gains.zeta)
+        self.n = model.nq
+        #: b = diag B(q₀), the inertia each joint sees at the nominal posture (kg·m²).
+        self.b = np.diag(model.inertia_matrix(model.home)).copy()
+        self._pin = (model.pin_model, model.data)
+        self.setup()
+        self.reset()
+
+    def setup(self) -> None:
+        """Derive the gain vectors from self.gains."""
+
+    def reset(self) -> None:
+        """Clear the controller's internal state (integrators, estimates)."""
+
+    def torque(self, state: JointState, ref: JointReference) -> np.ndarray:
+        raise NotImplementedError
+
+    def __call__(self, state: JointState, reference: JointReference, residual: np.ndarray | None = None) -> np.ndarray:
+        tau = self.torque(state, reference)
+        return tau if residual is None else tau + residual
+
+    def _torque_pd(self) -> tuple[np.ndarray, np.ndarray]:
+        kp, kd = G.pd(self.spec, self.b)
+        g = self.gains
+        return (_vector(g.kp, self.n, "kp") if g.kp is not None else kp,
+                _vector(g.kd, self.n, "kd") if g.kd is not None else kd)
+
+
+@dataclass(frozen=True)
+class PIDGains:
+    """omega_n (rad/s), zeta: spec; kp (N·m/rad), ki (N·m/(rad·s)), kd (N·m·s/rad): explicit overrides."""
+
+    omega_n: Optional[float] = None
+    zeta: Optional[float] = None
+    kp: Vector = None
+    ki: Vector = None
+    kd: Vector = None
+
+
+class PID(_JointController):
+    """Independent joint PID: τ = K_P q̃ + K_I ∫q̃ dt + K_D q̃̇ (gravity and coupling are disturbances)."""
+
+    Gains = PIDGains
+
+    def setup(self):
+        kp, ki, kd = G.pid(self.spec, self.b)
+        g = self.gains
+        self.kp = _vector(g.kp, self.n, "kp") if g.kp is not None else kp
+        self.ki = _vector(g.ki, self.n, "ki") if g.ki is not None else ki
+        self.kd = _vector(g.kd, self.n, "kd") if g.kd is not None else kd
+
+    def reset(self):
+        self.integral = np.zeros(self.n)
+
+    def torque(self, state, ref):
+        e = ref.q - state.q
+        self.integral += e * self.dt
+        return self.kp * e + self.ki * self.integral + self.kd * (ref.qd - state.qd)
+
+
+@dataclass(frozen=True)
+class CascadeGains:
+    """omega_n (rad/s), zeta: spec; k_ff: velocity feed-forward (1 = full); kp (1/s) position gain, kv
+    (N·m·s/rad) and ki (N·m/rad) velocity PI gains: explicit overrides."""
+
+    omega_n: Optional[float] = None
+    zeta: Optional[float] = None
+    k_ff: float = 1.0
+    kp: Vector = None
+    kv: Vector = None
+    ki: Vector = None
+
+
+class PICascade(_JointController):
+    """P position / PI velocity cascade: v_e = K_P q̃ + k_ff q̄̇ − q̇, τ = K_V v_e + K_I ∫v_e dt."""
+
+    Gains = CascadeGains
+
+    def setup(self):
+        kp, kv, ki = G.pi_cascade(self.spec, self.b)
+        g = self.gains
+        self.kp = _vector(g.kp, self.n, "kp") if g.kp is not None else kp
+        self.kv = _vector(g.kv, self.n, "kv") if g.kv is not None else kv
+        self.ki = _vector(g.ki, self.n, "ki") if g.ki is not None else ki
+
+    def reset(self):
+        self.integral = np.zeros(self.n)
+
+    def torque(self, state, ref):
+        ve = self.kp * (ref.q - state.q) + self.gains.k_ff * ref.qd - state.qd
+        self.integral += ve * self.dt
+        return self.kv * ve + self.ki * self.integral
+
+
+class FeedforwardCompensation(_JointController):
+    """Decentralized PD + feed-forward computed on the desired trajectory:
+    τ = d̂ + K_P q̃ + K_D q̃̇, d̂ = B(q̄) q̄̈ + n(q̄, q̄̇)."""
+
+    def setup(self):
+        self.kp, self.kd = self._torque_pd()
+
+    def torque(self, state, ref):
+        model, data = self._pin
+        return pin.rnea(model, data, ref.q, ref.qd, ref.qdd) + self.kp * (ref.q - state.q) + self.kd * (ref.qd - state.qd)
+
+
+class PDGravity(_JointController):
+    """PD with gravity compensation: τ = g(q) + K_P q̃ + K_D q̃̇ (at a fixed set-point, the notes'
+    τ = g(q) + K_P q̃ − K_D q̇)."""
+
+    def setup(self):
+        self.kp, self.kd = self._torque_pd()
+
+    def torque(self, state, ref):
+        model, data = self._pin
+        return pin.computeGeneralizedGravity(model, data, state.q) + self.kp * (ref.q - state.q) + self.kd * (ref.qd - state.qd)
+
+
+@dataclass(frozen=True)
+class InverseDynamicsGains:
+    """omega_n (rad/s), zeta: spec; kp (1/s²), kd (1/s): explicit acceleration-level overrides."""
+
+    omega_n: Optional[float] = None
+    zeta: Optional[float] = None
+    kp: Vector = None
+    kd: Vector = None
+
+
+class ComputedTorque(_JointController):
+    """Inverse dynamics with decoupled PD: τ = B(q) y + n(q, q̇), y = q̄̈ + K_D q̃̇ + K_P q̃."""
+
+    Gains = InverseDynamicsGains
+
+    def setup(self):
+        kp, kd = G.pd(self.spec, np.ones(self.n))
+        g = self.gains
+        self.kp = _vector(g.kp, self.n, "kp") if g.kp is not None else kp
+        self.kd = _vector(g.kd, self.n, "kd") if g.kd is not None else kd
+
+    def outer_loop(self, state, ref) -> np.ndarray:
+        return ref.qdd + self.kd * (ref.qd - state.qd) + self.kp * (ref.q - state.q)
+
+    def torque(self, state, ref):
+        model, data = self._pin
+        return pin.rnea(model, data, state.q, state.qd, self.outer_loop(state, ref))
+
+
+@dataclass(frozen=True)
+class RobustGains:
+    """omega_n (rad/s), zeta: spec of the nominal loop; rho (rad/s²): bound on the uncertainty ‖η‖,
+    default sized from `uncertainty_payload` (kg, an unmodelled end-effector load) at q₀ with a 1.5 margin;
+    layer_gain_dt: the gain inside the boundary layer times dt (sets ε; stability needs < 2);
+    sliding_slope (1/s): P is chosen so that z ∝ q̃̇ + λq̃ with λ = sliding_slope (default ω_n)."""
+
+    omega_n: Optional[float] = None
+    zeta: Optional[float] = None
+    rho: Optional[float] = None
+    uncertainty_payload: float = 3.0
+    layer_gain_dt: float = 0.2
+    sliding_slope: Optional[float] = None
+
+
+class RobustInverseDynamics(ComputedTorque):
+    """Robust inverse dynamics: τ = B̂(q)(q̄̈ + K_D q̃̇ + K_P q̃ + w) + n̂, w = ρ z/‖z‖ (ρ z/ε inside
+    ‖z‖ < ε), z = DᵀQξ, ξ = [q̃; q̃̇], H̃ᵀQ + QH̃ = −P."""
+
+    Gains = RobustGains
+
+    def setup(self):
+        g, n = self.gains, self.n
+        if not 0 < g.layer_gain_dt < 2:
+            raise ValueError(f"layer_gain_dt must be in (0, 2) for a stable boundary layer, got {g.layer_gain_dt}")
+        self.kp, self.kd = G.pd(self.spec, np.ones(n))
+        lam = g.sliding_slope if g.sliding_slope is not None else self.spec.omega_n
+        if not 0 < lam < 2 * self.spec.zeta * self.spec.omega_n:
+            raise ValueError(f"sliding_slope must be in (0, 2ζω_n) so that P > 0, got {lam}")
+        # Scalar Lyapunov solution: q12 = p1/(2kp), q22 = (q12 + p2/2)/kd; q12/q22 = λ needs p2 = p1 (kd−λ)/(λ kp).
+        p1 = 1.0
+        p2 = p1 * (self.kd[0] - lam) / (lam * self.kp[0])
+        self.P = np.diag(np.r_[np.full(n, p1), np.full(n, p2)])
+        h = np.block([[np.zeros((n, n)), np.eye(n)], [-np.diag(self.kp), -np.diag(self.kd)]])
+        self.Q = solve_continuous_lyapunov(h.T, -self.P)
+        self.DtQ = self.Q[n:, :].copy()
+        if g.rho is not None:
+            self.rho = float(g.rho)
+        else:
+            loaded = self.model.perturbed(payload_mass=g.uncertainty_payload)
+            q0 = self.model.home
+            eta = np.linalg.solve(self.model.inertia_matrix(q0), loaded.gravity(q0) - self.model.gravity(q0))
+            self.rho = 1.5 * float(np.linalg.norm(eta))
+        # Inside the layer w = (ρ/ε) z; its gain on q̃̇ is (ρ/ε)·q22, kept at layer_gain_dt/dt.
+        q22 = float(np.max(np.diag(self.DtQ[:, n:])))
+        self.eps = self.rho * q22 * self.dt / g.layer_gain_dt
+
+    def outer_loop(self, state, ref):
+        e, ed = ref.q - state.q, ref.qd - state.qd
+        z = self.DtQ @ np.concatenate([e, ed])
+        norm = float(np.sqrt(z @ z))
+        w = z * (self.rho / max(norm, self.eps))
+        return ref.qdd + self.kd * ed + self.kp * e + w
+
+
+@dataclass(frozen=True)
+class AdaptiveGains:
+    """omega_n (rad/s), zeta: spec (Λ = ω_n, K_D = (2ζ−1)ω_n b: both error poles at ω_n when ζ = 1);
+    adaptation_rate γ: K_π⁻¹ = γ I (units of π per (N·m·rad/s·s))."""
+
+    omega_n: Optional[float] = None
+    zeta: Optional[float] = None
+    adaptation_rate: float = 1.0
+
+
+class AdaptiveInverseDynamics(_JointController):
+    """Slotine–Li adaptive control: τ = Y(q, q̇, q̇_r, q̈_r) π̂ + K_D σ, π̂̇ = K_π⁻¹ Yᵀ σ, with
+    q̇_r = q̄̇ + Λq̃, q̈_r = q̄̈ + Λq̃̇, σ = q̇_r − q̇."""
+
+    Gains = AdaptiveGains
+
+    def setup(self):
+        if self.spec.zeta <= 0.5:
+            raise ValueError(f"adaptive control needs zeta > 0.5 (K_D = (2ζ−1)ω_n b > 0), got {self.spec.zeta}")
+        self.lam = self.spec.omega_n
+        self.kd = (2 * self.spec.zeta - 1) * self.spec.omega_n * self.b
+        self.gamma = float(self.gains.adaptation_rate)
+        self.pi0 = self.model.parameters()
+
+    def reset(self):
+        self.pi_hat = self.pi0.copy()
+
+    def torque(self, state, ref):
+        e, ed = ref.q - state.q, ref.qd - state.qd
+        qd_r = ref.qd + self.lam * e
+        qdd_r = ref.qdd + self.lam * ed
+        sigma = ed + self.lam * e
+        y = self.model.slotine_li_regressor(state.q, state.qd, qd_r, qdd_r)
+        tau = y @ self.pi_hat + self.kd * sigma
+        self.pi_hat += (self.gamma * self.dt) * (y.T @ sigma)
+        return tau

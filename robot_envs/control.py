@@ -1,0 +1,83 @@
+"""What an environment knows of a controller: a small protocol and a registry of entry-point strings.
+
+A controller is built as `Controller(model, dt, **gains)`, then `reset()` at each episode start and
+`controller(state, reference, residual) -> τ` at every physics step. Names resolve lazily
+("computed_torque" -> "baselines.joint:ComputedTorque"), the way Gymnasium resolves env entry points, so
+robot_envs never imports baselines at module level and a user can pass a controller object of their own.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+
+class JointState(NamedTuple):
+    """Measured state: q (rad), q̇ (rad/s) over the arm joints, and time t (s) since the episode start."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    t: float
+
+
+class JointReference(NamedTuple):
+    """Desired joint trajectory sample: q̄ (rad), q̄̇ (rad/s), q̄̈ (rad/s²)."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """τ = controller(state, reference, residual); `residual` is in the controller's command space."""
+
+    def reset(self) -> None: ...
+
+    def __call__(self, state: JointState, reference: JointReference, residual: np.ndarray | None = None) -> np.ndarray: ...
+
+
+JOINT_CONTROLLERS: dict[str, str] = {
+    "pid": "baselines.joint:PID",
+    "pi_cascade": "baselines.joint:PICascade",
+    "feedforward": "baselines.joint:FeedforwardCompensation",
+    "pd_gravity": "baselines.joint:PDGravity",
+    "computed_torque": "baselines.joint:ComputedTorque",
+    "robust": "baselines.joint:RobustInverseDynamics",
+    "adaptive": "baselines.joint:AdaptiveInverseDynamics",
+}
+
+
+def load_entry_point(entry_point: str) -> Any:
+    module, _, attr = entry_point.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def make_controller(controller: Any, model, dt: float, registry: dict[str, str] = JOINT_CONTROLLERS, **gains) -> Controller:
+    """A controller from a registered name, a class built as cls(model, dt, **gains), or a ready object."""
+    if isinstance(controller, str):
+        if controller not in registry:
+            raise ValueError(f"unknown controller '{controller}'; choose one of: {', '.join(registry)}")
+        controller = load_entry_point(registry[controller])
+    if isinstance(controller, type):
+        return controller(model, dt, **gains)
+    if gains:
+        raise ValueError(f"controller_kwargs {sorted(gains)} given with a ready controller object; build the object with them instead")
+    if not isinstance(controller, Controller):
+        raise TypeError(
+            f"controller must be a name ({', '.join(registry)}), a controller class, or an object with reset() and "
+            f"__call__(state, reference, residual); got {type(controller).__name__}"
+        )
+    return controller
+
+
+def build_config(config_cls, values: dict, owner: str):
+    """Instantiate a gains dataclass, naming the valid keys when one is unknown."""
+    fields = [f.name for f in dataclasses.fields(config_cls)]
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        raise ValueError(f"unknown option(s) {', '.join(map(repr, unknown))} for {owner}; valid: {', '.join(fields)}")
+    return config_cls(**values)

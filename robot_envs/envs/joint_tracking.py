@@ -1,0 +1,267 @@
+"""robot_envs/JointTracking-v0: follow a desired joint trajectory with a torque-controlled arm."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from robot_envs.control import JointReference, JointState, make_controller
+from robot_envs.envs.plant import make_plant
+from robot_envs.sim import World, WorldConfig
+from robot_envs.trajectories import TRAJECTORIES, TrajectoryConfig, make_trajectory
+
+OBS_BLOCKS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref", "error")
+#: Joint speed beyond this multiple of the URDF velocity limit counts as divergence.
+DIVERGENCE_SPEED_FACTOR = 5.0
+
+
+class JointTrackingEnv(gym.Env):
+    """
+    ## Description
+    A fixed-base arm (Franka Panda by default) follows a smooth random joint trajectory q̄(t) under torque
+    control in PyBullet. The physics runs at 1 kHz; the agent acts at 50 Hz. With `controller=<name>` a
+    classical controller of the notes runs at every physics step and the action is a residual torque added
+    to its output, so a zero action reproduces the baseline exactly.
+
+    ## Action Space
+    `Box(-1, 1, (n,), float32)`, n = arm joints (7 for panda and kuka_iiwa). Index i acts on joint i (URDF
+    order). Without a controller: τ_i = a_i · effort_limit_i (N·m). With a controller:
+    τ_i = controller_i + a_i · residual_scale · effort_limit_i. Actions beyond [-1, 1] are clipped; NaN or
+    inf raises ValueError. The applied torque is clipped to ±effort_limit (PyBullet does not clip).
+
+    ## Observation Space
+    `Box(-inf, inf, (6n,), float32)`, blocks of n in this order:
+
+    | block | symbol | meaning                                   | unit    |
+    |-------|--------|-------------------------------------------|---------|
+    | 0     | q      | measured joint positions                  | rad     |
+    | 1     | q̇      | measured joint velocities                 | rad/s   |
+    | 2     | q̄      | desired joint positions                   | rad     |
+    | 3     | q̄̇      | desired joint velocities                  | rad/s   |
+    | 4     | q̄̈      | desired joint accelerations               | rad/s²  |
+    | 5     | q̄ − q  | measured tracking error                   | rad     |
+
+    ## Rewards
+    r = −error_weight · ‖q̄ − q‖² / n − torque_weight · ‖τ / τ_max‖² / n, at the end of the step (true q,
+    applied τ).
+
+    ## Starting State
+    On the reference: q(0) = q̄(0), q̇(0) = q̄̇(0). The reference is drawn from the env's `np_random`:
+    `multisine` (3 sines per joint, 0.1–0.4 Hz, time-compressed so peak speeds reach ≥ 0.6 rad/s; peak
+    deviation 0.45 rad around q₀ + U(±0.15) where the limits allow) or `quintic` (random via-points every
+    1.5 s, quintic blends). Same seed, same episode.
+
+    ## Episode End
+    Truncation after `episode_seconds`; truncation with `info["unstable"] = True` when the state becomes
+    non-finite or a joint speed exceeds 5× its URDF limit (the observation then stays finite). Never
+    terminated.
+
+    ## Info
+    `tracking_error` (q̄ − q, rad, true state, end of step), `torque` (applied clipped τ, N·m, last physics
+    step), `torque_variation` (Σ over the step's physics steps of ‖τ_k − τ_{k−1}‖₁, N·m), `time` (s),
+    `unstable` (bool).
+
+    ## Arguments
+    | kwarg | default | meaning |
+    |---|---|---|
+    | robot | "panda" | "panda", "panda_pybullet_data", "kuka_iiwa", or a path to a fixed-base serial-arm URDF |
+    | controller | None | a name (pid, pi_cascade, feedforward, pd_gravity, computed_torque, robust, adaptive), a class, or an object |
+    | controller_kwargs | None | gains and options of the controller (unknown keys raise) |
+    | trajectory | "multisine" | "multisine" or "quintic" |
+    | trajectory_kwargs | None | fields of `robot_envs.trajectories.TrajectoryConfig` |
+    | episode_seconds | 10.0 | episode length (s) |
+    | physics_dt | 0.001 | physics step (s) |
+    | control_dt | 0.02 | agent step (s), a multiple of physics_dt |
+    | residual_scale | 0.1 | residual torque as a fraction of the effort limits |
+    | payload_mass | 0.0 | kg, a solid sphere (r = 3 cm) at the end-effector frame, unknown to the controller's model |
+    | model_mass_error | 0.0 | relative error of the link masses in the controller's model |
+    | viscous_friction | 0.0 | F_v per joint (N·m·s/rad), scalar or n-vector, unknown to the model |
+    | coulomb_friction | 0.0 | F_c per joint (N·m), scalar or n-vector, unknown to the model |
+    | torque_noise_std | 0.0 | std of Gaussian noise added to the applied torque (N·m) |
+    | encoder_noise_std | 0.0 | std of Gaussian noise on measured q (rad) |
+    | velocity_noise_std | 0.0 | std of Gaussian noise on measured q̇ (rad/s) |
+    | error_weight, torque_weight | 1.0, 1e-3 | reward weights |
+    | render_mode | None | None, "rgb_array" or "human" (GUI; one per process) |
+
+    ## Version History
+    v0: first version.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+
+    def __init__(
+        self,
+        robot: str = "panda",
+        controller: Any = None,
+        controller_kwargs: dict | None = None,
+        trajectory: str = "multisine",
+        trajectory_kwargs: dict | None = None,
+        episode_seconds: float = 10.0,
+        physics_dt: float = 1e-3,
+        control_dt: float = 0.02,
+        residual_scale: float = 0.1,
+        payload_mass: float = 0.0,
+        model_mass_error: float = 0.0,
+        viscous_friction=0.0,
+        coulomb_friction=0.0,
+        torque_noise_std: float = 0.0,
+        encoder_noise_std: float = 0.0,
+        velocity_noise_std: float = 0.0,
+        error_weight: float = 1.0,
+        torque_weight: float = 1e-3,
+        render_mode: str | None = None,
+    ):
+        if trajectory not in TRAJECTORIES:
+            raise ValueError(f"unknown trajectory '{trajectory}'; choose one of: {', '.join(TRAJECTORIES)}")
+        frame_skip = control_dt / physics_dt
+        if not (physics_dt > 0 and control_dt > 0 and abs(frame_skip - round(frame_skip)) < 1e-9 and round(frame_skip) >= 1):
+            raise ValueError(f"control_dt ({control_dt}) must be a positive multiple of physics_dt ({physics_dt})")
+        if not episode_seconds >= control_dt:
+            raise ValueError(f"episode_seconds must be at least control_dt, got {episode_seconds}")
+        for name, value in (("torque_noise_std", torque_noise_std), ("encoder_noise_std", encoder_noise_std),
+                            ("velocity_noise_std", velocity_noise_std), ("residual_scale", residual_scale)):
+            if not value >= 0:
+                raise ValueError(f"{name} must be >= 0, got {value}")
+        self.render_mode = render_mode
+        self.world = World(WorldConfig(dt=physics_dt), render_mode=render_mode)
+        try:
+            plant = make_plant(self.world, robot, payload_mass, model_mass_error)
+        except Exception:
+            self.world.close()
+            raise
+        self.spec_robot = plant.spec
+        self.robot = plant.robot
+        self.plant_model = plant.plant_model
+        self.model = plant.model
+        n = self.robot.dof
+        self.n = n
+        self.frame_skip = int(round(frame_skip))
+        self.physics_dt = physics_dt
+        self.control_dt = control_dt
+        self.episode_steps = int(round(episode_seconds / control_dt))
+        self.trajectory_kind = trajectory
+        self.trajectory_config = TrajectoryConfig(**(trajectory_kwargs or {}))
+        self.effort = self.robot.limits.effort.copy()
+        self.residual_scale = float(residual_scale)
+        self.viscous = np.broadcast_to(np.asarray(viscous_friction, float), (n,)).copy()
+        coulomb = np.broadcast_to(np.asarray(coulomb_friction, float), (n,)).copy()
+        if np.any(self.viscous < 0) or np.any(coulomb < 0):
+            raise ValueError("viscous_friction and coulomb_friction must be >= 0")
+        self.robot.set_coulomb_friction(coulomb)
+        self.torque_noise_std = float(torque_noise_std)
+        self.encoder_noise_std = float(encoder_noise_std)
+        self.velocity_noise_std = float(velocity_noise_std)
+        self.error_weight, self.torque_weight = float(error_weight), float(torque_weight)
+        self.controller = None if controller is None else make_controller(controller, self.model, physics_dt, **(controller_kwargs or {}))
+        if controller is None and controller_kwargs:
+            raise ValueError("controller_kwargs given without a controller")
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(6 * n,), dtype=np.float32)
+        self._initial_state = self.world.save_state()
+        self._vel_bound = DIVERGENCE_SPEED_FACTOR * self.robot.limits.velocity
+        self.trajectory = None
+        self._step_count = 0
+
+    # -- gym API ---------------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        duration = self.episode_steps * self.control_dt
+        lim = self.robot.limits
+        self.trajectory = make_trajectory(self.trajectory_kind, self.np_random, self.model.home, lim.lower, lim.upper, duration, self.trajectory_config)
+        grid = np.arange(self.episode_steps * self.frame_skip + 1) * self.physics_dt
+        self._ref_q, self._ref_qd, self._ref_qdd = self.trajectory.sample(grid)
+        self.world.restore_state(self._initial_state)
+        self.robot.set_state(self._ref_q[0], self._ref_qd[0])
+        if self.controller is not None:
+            self.controller.reset()
+        self._step_count = 0
+        self._tau_prev = np.zeros(self.n)
+        self._last_obs = None
+        q, qd = self.robot.state()
+        obs = self._observation(q, qd, 0)
+        return obs, {"tracking_error": self._ref_q[0] - q, "time": 0.0}
+
+    def step(self, action):
+        if self.trajectory is None:
+            raise RuntimeError("call reset() before step()")
+        action = np.asarray(action, dtype=float)
+        if action.shape != (self.n,):
+            raise ValueError(f"action must have shape ({self.n},), got {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite, got {action}")
+        action = np.clip(action, -1.0, 1.0)
+        scale = self.residual_scale if self.controller is not None else 1.0
+        command = action * scale * self.effort
+        ctrl, robot, world = self.controller, self.robot, self.world
+        noisy_meas = self.encoder_noise_std > 0 or self.velocity_noise_std > 0
+        plant_side = self.torque_noise_std > 0 or np.any(self.viscous > 0)
+        rng = self.np_random
+        k0 = self._step_count * self.frame_skip
+        tv = 0.0
+        tau_prev = self._tau_prev
+        rq, rqd, rqdd = self._ref_q, self._ref_qd, self._ref_qdd
+        unstable = False
+        for k in range(k0, k0 + self.frame_skip):
+            q, qd = robot.state()
+            if ctrl is None:
+                tau = command
+            else:
+                if noisy_meas:
+                    q = q + self.encoder_noise_std * rng.standard_normal(self.n)
+                    qd_m = qd + self.velocity_noise_std * rng.standard_normal(self.n)
+                else:
+                    qd_m = qd
+                tau = ctrl(JointState(q, qd_m, k * self.physics_dt), JointReference(rq[k], rqd[k], rqdd[k]), command)
+            disturbance = None
+            if plant_side:
+                disturbance = -self.viscous * qd
+                if self.torque_noise_std > 0:
+                    disturbance = disturbance + self.torque_noise_std * rng.standard_normal(self.n)
+            if not np.all(np.isfinite(tau)):
+                unstable = True
+                break
+            applied = robot.apply_torque(tau, disturbance)
+            world.step()
+            tv += float(np.abs(applied - tau_prev).sum())
+            tau_prev = applied
+        self._tau_prev = tau_prev
+        self._step_count += 1
+        q, qd = robot.state()
+        end = min(k0 + self.frame_skip, len(rq) - 1)
+        unstable = unstable or not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.abs(qd) <= self._vel_bound))
+        error = rq[end] - q
+        if unstable:
+            obs = self._last_obs
+            reward = -self.error_weight * 10.0
+            error = np.where(np.isfinite(error), error, np.inf)
+        else:
+            obs = self._observation(q, qd, end)
+            reward = -self.error_weight * float(error @ error) / self.n - self.torque_weight * float(np.sum((tau_prev / self.effort) ** 2)) / self.n
+        truncated = unstable or self._step_count >= self.episode_steps
+        info = {"tracking_error": error, "torque": tau_prev.copy(), "torque_variation": tv,
+                "time": self._step_count * self.control_dt, "unstable": unstable}
+        return obs, float(reward), False, truncated, info
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self.world.render()
+        return None
+
+    def close(self):
+        if getattr(self, "world", None) is not None:
+            self.world.close()
+            self.world = None
+
+    # -- helpers ---------------------------------------------------------------------------------
+    def _observation(self, q, qd, k):
+        qm, qdm = q, qd
+        if self.encoder_noise_std > 0:
+            qm = q + self.encoder_noise_std * self.np_random.standard_normal(self.n)
+        if self.velocity_noise_std > 0:
+            qdm = qd + self.velocity_noise_std * self.np_random.standard_normal(self.n)
+        obs = np.concatenate([qm, qdm, self._ref_q[k], self._ref_qd[k], self._ref_qdd[k], self._ref_q[k] - qm]).astype(np.float32)
+        self._last_obs = obs
+        return obs

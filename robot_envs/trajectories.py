@@ -1,0 +1,133 @@
+"""Reference generators: smooth random joint trajectories q̄(t), q̄̇(t), q̄̈(t), sampled on a time grid.
+
+Both generators keep q̄ inside [lower + margin, upper − margin] by construction.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+TRAJECTORIES = ("multisine", "quintic")
+
+
+@dataclass(frozen=True)
+class TrajectoryConfig:
+    """Shape of the random reference.
+
+    amplitude: peak deviation from the centre per joint (rad), reduced only where the limits are closer;
+    centre_spread: the centre is q₀ + U(±centre_spread) (rad); margin: kept from the joint limits (rad);
+    min_frequency/max_frequency: multisine component frequencies (Hz); components: sines per joint;
+    segment_seconds: time between quintic via-points (s); min_peak_speed: the time axis is compressed until
+    every joint whose amplitude allows it reaches this peak speed (rad/s)."""
+
+    amplitude: float = 0.45
+    centre_spread: float = 0.15
+    margin: float = 0.1
+    min_frequency: float = 0.1
+    max_frequency: float = 0.4
+    components: int = 3
+    segment_seconds: float = 1.5
+    min_peak_speed: float = 0.6
+
+
+class Trajectory:
+    """A sampled joint reference: q, qd, qdd arrays of shape (len(t), n)."""
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class MultiSine(Trajectory):
+    """q̄_i(t) = c_i + Σ_k a_ik sin(ω_ik t + φ_ik)."""
+
+    centre: np.ndarray
+    amplitudes: np.ndarray
+    omegas: np.ndarray
+    phases: np.ndarray
+
+    def sample(self, t):
+        arg = self.omegas[None] * np.asarray(t, float)[:, None, None] + self.phases[None]
+        s, c = np.sin(arg), np.cos(arg)
+        q = self.centre + np.sum(self.amplitudes * s, axis=2)
+        qd = np.sum(self.amplitudes * self.omegas * c, axis=2)
+        qdd = -np.sum(self.amplitudes * self.omegas**2 * s, axis=2)
+        return q, qd, qdd
+
+
+@dataclass(frozen=True)
+class QuinticViaPoints(Trajectory):
+    """Quintic segments through via-points q_k at t_k = kT, velocities from the notes' heuristic (mean of
+    the adjacent slopes where they agree in sign, else zero; zero at the ends) and zero acceleration at
+    the via-points, so q̄, q̄̇, q̄̈ are continuous."""
+
+    points: np.ndarray  # (m, n)
+    velocities: np.ndarray  # (m, n)
+    segment: float
+
+    def sample(self, t):
+        t = np.asarray(t, float)
+        last = len(self.points) - 2
+        k = np.clip((t // self.segment).astype(int), 0, last)
+        s = (t - k * self.segment) / self.segment
+        p0, p1 = self.points[k], self.points[k + 1]
+        v0, v1 = self.velocities[k] * self.segment, self.velocities[k + 1] * self.segment
+        s = s[:, None]
+        # Hermite quintic basis with zero end accelerations.
+        h0 = 1 - 10 * s**3 + 15 * s**4 - 6 * s**5
+        h1 = s - 6 * s**3 + 8 * s**4 - 3 * s**5
+        h3 = -4 * s**3 + 7 * s**4 - 3 * s**5
+        h5 = 10 * s**3 - 15 * s**4 + 6 * s**5
+        dh0 = -30 * s**2 + 60 * s**3 - 30 * s**4
+        dh1 = 1 - 18 * s**2 + 32 * s**3 - 15 * s**4
+        dh3 = -12 * s**2 + 28 * s**3 - 15 * s**4
+        ddh0 = -60 * s + 180 * s**2 - 120 * s**3
+        ddh1 = -36 * s + 96 * s**2 - 60 * s**3
+        ddh3 = -24 * s + 84 * s**2 - 60 * s**3
+        q = h0 * p0 + h1 * v0 + h3 * v1 + h5 * p1
+        qd = (dh0 * (p0 - p1) + dh1 * v0 + dh3 * v1) / self.segment
+        qdd = (ddh0 * (p0 - p1) + ddh1 * v0 + ddh3 * v1) / self.segment**2
+        return q, qd, qdd
+
+
+def _centre_and_amplitude(rng, home, lower, upper, cfg: TrajectoryConfig):
+    lo = np.where(np.isfinite(lower), lower, -np.pi) + cfg.margin
+    hi = np.where(np.isfinite(upper), upper, np.pi) - cfg.margin
+    if np.any(hi <= lo):
+        raise ValueError("joint range narrower than twice the trajectory margin; lower `margin`")
+    amplitude = np.minimum(cfg.amplitude, 0.5 * (hi - lo))
+    centre = np.clip(home + rng.uniform(-cfg.centre_spread, cfg.centre_spread, size=home.shape), lo + amplitude, hi - amplitude)
+    return centre, amplitude
+
+
+def make_trajectory(kind: str, rng: np.random.Generator, home, lower, upper, duration: float,
+                    config: TrajectoryConfig = TrajectoryConfig()) -> Trajectory:
+    """A random reference of the given kind ("multisine" or "quintic") inside the joint limits."""
+    home, lower, upper = (np.asarray(x, float) for x in (home, lower, upper))
+    centre, amplitude = _centre_and_amplitude(rng, home, lower, upper, config)
+    n = len(home)
+    if kind == "multisine":
+        k = config.components
+        weights = rng.uniform(0.5, 1.0, size=(n, k))
+        amplitudes = amplitude[:, None] * weights / weights.sum(axis=1, keepdims=True)
+        omegas = 2 * np.pi * rng.uniform(config.min_frequency, config.max_frequency, size=(n, k))
+        phases = rng.uniform(0, 2 * np.pi, size=(n, k))
+        traj = MultiSine(centre, amplitudes, omegas, phases)
+        # Compress time until each joint reaches the peak speed its amplitude allows (bounded at 3×).
+        t = np.linspace(0.0, duration, max(int(duration * 200), 2))
+        peak = np.abs(traj.sample(t)[1]).max(axis=0)
+        need = np.where(amplitude > 0.2, config.min_peak_speed / np.maximum(peak, 1e-9), 1.0)
+        scale = np.clip(need, 1.0, 3.0)[:, None]
+        return MultiSine(centre, amplitudes, omegas * scale, phases)
+    if kind == "quintic":
+        m = int(duration // config.segment_seconds) + 2
+        points = centre + amplitude * rng.uniform(-1, 1, size=(m, n))
+        points[0] = centre
+        slopes = np.diff(points, axis=0) / config.segment_seconds
+        velocities = np.zeros_like(points)
+        inner = 0.5 * (slopes[:-1] + slopes[1:])
+        velocities[1:-1] = np.where(np.sign(slopes[:-1]) == np.sign(slopes[1:]), inner, 0.0)
+        return QuinticViaPoints(points, velocities, config.segment_seconds)
+    raise ValueError(f"unknown trajectory '{kind}'; choose one of: {', '.join(TRAJECTORIES)}")
