@@ -49,7 +49,8 @@ class JointTrackingEnv(gym.Env):
     applied τ).
 
     ## Starting State
-    On the reference: q(0) = q̄(0), q̇(0) = q̄̇(0). The reference is drawn from the env's `np_random`:
+    On the reference: q(0) = q̄(0), q̇(0) = q̄̇(0); `reset(options={"initial_error": e})` starts at
+    q(0) = q̄(0) − e instead (rad, scalar or n-vector; for regulation tests). The reference is drawn from the env's `np_random`:
     `multisine` (3 sines per joint, 0.1–0.4 Hz, time-compressed so peak speeds reach ≥ 0.6 rad/s; peak
     deviation 0.45 rad around q₀ + U(±0.15) where the limits allow) or `quintic` (random via-points every
     1.5 s, quintic blends). Same seed, same episode.
@@ -164,6 +165,9 @@ class JointTrackingEnv(gym.Env):
         self._vel_bound = DIVERGENCE_SPEED_FACTOR * self.robot.limits.velocity
         self.trajectory = None
         self._step_count = 0
+        self._unstable = False
+        #: Set to a list to record every torque sent to PyBullet (for `robot-envs bench`'s replay).
+        self.torque_log: list | None = None
 
     # -- gym API ---------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -174,11 +178,21 @@ class JointTrackingEnv(gym.Env):
         grid = np.arange(self.episode_steps * self.frame_skip + 1) * self.physics_dt
         self._ref_q, self._ref_qd, self._ref_qdd = self.trajectory.sample(grid)
         self.world.restore_state(self._initial_state)
-        self.robot.set_state(self._ref_q[0], self._ref_qd[0])
+        initial_error = np.zeros(self.n)
+        if options:
+            unknown = sorted(set(options) - {"initial_error"})
+            if unknown:
+                raise ValueError(f"unknown reset option(s) {unknown}; valid: 'initial_error'")
+            initial_error = np.broadcast_to(np.asarray(options.get("initial_error", 0.0), float), (self.n,))
+        lim = self.robot.limits
+        q0 = np.clip(self._ref_q[0] - initial_error, lim.lower, lim.upper)
+        self.robot.set_state(q0, self._ref_qd[0])
         if self.controller is not None:
             self.controller.reset()
         self._step_count = 0
+        self._unstable = False
         self._tau_prev = np.zeros(self.n)
+        self._applied = np.zeros((self.frame_skip + 1, self.n))
         self._last_obs = None
         q, qd = self.robot.state()
         obs = self._observation(q, qd, 0)
@@ -187,6 +201,8 @@ class JointTrackingEnv(gym.Env):
     def step(self, action):
         if self.trajectory is None:
             raise RuntimeError("call reset() before step()")
+        if self._step_count >= self.episode_steps or self._unstable:
+            raise RuntimeError("the episode has ended (truncated); call reset() before step()")
         action = np.asarray(action, dtype=float)
         if action.shape != (self.n,):
             raise ValueError(f"action must have shape ({self.n},), got {action.shape}")
@@ -200,11 +216,10 @@ class JointTrackingEnv(gym.Env):
         plant_side = self.torque_noise_std > 0 or np.any(self.viscous > 0)
         rng = self.np_random
         k0 = self._step_count * self.frame_skip
-        tv = 0.0
-        tau_prev = self._tau_prev
+        applied_log = self._applied
         rq, rqd, rqdd = self._ref_q, self._ref_qd, self._ref_qdd
-        unstable = False
-        for k in range(k0, k0 + self.frame_skip):
+        log = self.torque_log
+        for i, k in enumerate(range(k0, k0 + self.frame_skip)):
             q, qd = robot.state()
             if ctrl is None:
                 tau = command
@@ -220,13 +235,15 @@ class JointTrackingEnv(gym.Env):
                 disturbance = -self.viscous * qd
                 if self.torque_noise_std > 0:
                     disturbance = disturbance + self.torque_noise_std * rng.standard_normal(self.n)
-            if not np.all(np.isfinite(tau)):
-                unstable = True
-                break
-            applied = robot.apply_torque(tau, disturbance)
+            applied_log[i + 1] = applied = robot.apply_torque(tau, disturbance)
+            if log is not None:
+                log.append(applied if disturbance is None else applied + disturbance)
             world.step()
-            tv += float(np.abs(applied - tau_prev).sum())
-            tau_prev = applied
+        applied_log[0] = self._tau_prev
+        # A non-finite controller output shows here (and in the state below), not as a per-step check.
+        tv = float(np.abs(np.diff(applied_log, axis=0)).sum())
+        tau_prev = applied_log[-1].copy()
+        unstable = not np.isfinite(tv)
         self._tau_prev = tau_prev
         self._step_count += 1
         q, qd = robot.state()
@@ -240,6 +257,7 @@ class JointTrackingEnv(gym.Env):
         else:
             obs = self._observation(q, qd, end)
             reward = -self.error_weight * float(error @ error) / self.n - self.torque_weight * float(np.sum((tau_prev / self.effort) ** 2)) / self.n
+        self._unstable = unstable
         truncated = unstable or self._step_count >= self.episode_steps
         info = {"tracking_error": error, "torque": tau_prev.copy(), "torque_variation": tv,
                 "time": self._step_count * self.control_dt, "unstable": unstable}

@@ -73,9 +73,7 @@ class Robot:
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, q̇) over the movable joints, in URDF order."""
         states = self._get_states(self.body, self.joint_indices, physicsClientId=self._cid)
-        q = np.fromiter((s[0] for s in states), float, self.dof)
-        qd = np.fromiter((s[1] for s in states), float, self.dof)
-        return q, qd
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     def set_state(self, q: np.ndarray, qd: np.ndarray) -> None:
         for j, qj, vj in zip(self.joint_indices, q, qd):
@@ -87,7 +85,8 @@ class Robot:
         such as friction or torque noise) for the next step; return the clipped motor torque."""
         applied = np.minimum(np.maximum(tau, self._lo), self._hi)
         sent = applied if disturbance is None else applied + disturbance
-        self._set_motors(self.body, self.joint_indices, pb.TORQUE_CONTROL, forces=sent, physicsClientId=self._cid)
+        # A list crosses into PyBullet faster than an array.
+        self._set_motors(self.body, self.joint_indices, pb.TORQUE_CONTROL, forces=sent.tolist(), physicsClientId=self._cid)
         return applied
 
     def set_coulomb_friction(self, friction: np.ndarray) -> None:

@@ -1,0 +1,90 @@
+"""The `robot-envs` command. Subcommands import their machinery lazily: `evaluate` never loads torch."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _csv(kind):
+    return lambda text: tuple(kind(x) for x in text.split(",") if x)
+
+
+def _evaluate(args) -> int:
+    from robot_envs.evaluation import EvalConfig, evaluate
+
+    config = EvalConfig(episode_seconds=args.episode_seconds, out_dir=args.out, workers=args.workers, plot=not args.no_plot)
+    for name in ("controllers", "robots", "cases", "seeds"):
+        value = getattr(args, name)
+        if value:
+            setattr(config, name, value)
+    evaluate(config)
+    return 0
+
+
+def _bench(args) -> int:
+    from robot_envs.benchmark import BenchConfig, bench
+
+    controller = None if args.controller in ("none", "") else args.controller
+    bench(BenchConfig(robot=args.robot, controller=controller, steps=args.steps, repeats=args.repeats, peer=not args.no_peer, out_dir=args.out))
+    return 0
+
+
+def _gains(args) -> int:
+    import numpy as np
+
+    import baselines
+    from robot_envs.model import RobotModel
+    from robot_envs.robots import ROBOT_NAMES
+
+    np.set_printoptions(precision=3, suppress=False, linewidth=150)
+    for robot in args.robots or ROBOT_NAMES:
+        model = RobotModel.from_urdf(robot)
+        print(f"## {robot}")
+        for name in baselines.CONTROLLERS:
+            ctrl = baselines.make(name, model, args.dt)
+            spec = ctrl.spec
+            parts = [f"ω_n={spec.omega_n:g} rad/s ζ={spec.zeta:g}"]
+            for attr in ("kp", "ki", "kd", "kv", "lam", "rho", "eps", "gamma"):
+                if hasattr(ctrl, attr):
+                    value = getattr(ctrl, attr)
+                    parts.append(f"{attr}={np.array2string(np.asarray(value), precision=3)}" if np.ndim(value) else f"{attr}={value:.4g}")
+            print(f"- {name}: " + "; ".join(parts))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="robot-envs", description="robot_envs: arm environments with classical baselines")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    ev = sub.add_parser("evaluate", help="run every baseline on every registered env; table, JSON, CSV, plots under runs/")
+    ev.add_argument("--controllers", type=_csv(str), help="comma-separated (default: all)")
+    ev.add_argument("--robots", type=_csv(str), help="comma-separated (default: panda,kuka_iiwa)")
+    ev.add_argument("--cases", type=_csv(str), help="comma-separated: nominal,payload,regulation (default: all)")
+    ev.add_argument("--seeds", type=_csv(int), help="comma-separated ints (default: 0,1,2)")
+    ev.add_argument("--episode-seconds", type=float, default=10.0)
+    ev.add_argument("--workers", type=int, default=2)
+    ev.add_argument("--out", default="runs/evaluate")
+    ev.add_argument("--no-plot", action="store_true")
+    ev.set_defaults(func=_evaluate)
+
+    be = sub.add_parser("bench", help="env steps/s and the ratio to bare physics (and to panda-gym where installed)")
+    be.add_argument("--robot", default="panda")
+    be.add_argument("--controller", default="computed_torque", help="a controller name, or 'none' for raw torque")
+    be.add_argument("--steps", type=int, default=500)
+    be.add_argument("--repeats", type=int, default=3)
+    be.add_argument("--no-peer", action="store_true", help="skip the panda-gym comparison")
+    be.add_argument("--out", default="runs/bench")
+    be.set_defaults(func=_bench)
+
+    ga = sub.add_parser("gains", help="print every baseline's default gains per robot")
+    ga.add_argument("--robots", type=_csv(str))
+    ga.add_argument("--dt", type=float, default=1e-3)
+    ga.set_defaults(func=_gains)
+
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

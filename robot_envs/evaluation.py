@@ -1,0 +1,206 @@
+"""`robot-envs evaluate`: every baseline on every registered environment, nominal and under uncertainty.
+
+Metrics per episode (from `info`, sampled at every env step inside the window):
+  rms_error   √(mean over joints and samples of tracking_error²)  (rad)
+  max_error   max |tracking_error|                                   (rad)
+  torque_rms  √(mean of torque²)                                     (N·m)
+  torque_tv   Σ torque_variation (total variation of τ over physics steps: chattering)  (N·m)
+  settle_time first time after which max |error| stays ≤ 1e-3 rad   (s; regulation case)
+  seconds     wall-clock time of the episode                         (s)
+Each (controller, robot, case) row reports the mean over seeds and a 95 % t-interval half-width.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+#: Uncertainty cases: env kwargs, reset options, and the metric window start (s).
+CASES = {
+    "nominal": dict(env={}, options=None, window=0.0),
+    "payload": dict(env={"payload_mass": 2.0}, options=None, window=5.0),
+    "regulation": dict(env={"trajectory_kwargs": {"amplitude": 0.0}, "episode_seconds": 3.0}, options={"initial_error": 0.2}, window=0.0),
+}
+SETTLE_TOLERANCE = 1e-3
+
+
+@dataclass
+class EvalConfig:
+    controllers: tuple[str, ...] = ()
+    robots: tuple[str, ...] = ("panda", "kuka_iiwa")
+    cases: tuple[str, ...] = ("nominal", "payload", "regulation")
+    seeds: tuple[int, ...] = (0, 1, 2)
+    episode_seconds: float = 10.0
+    env_id: str = "robot_envs/JointTracking-v0"
+    out_dir: str = "runs/evaluate"
+    workers: int = 2
+    plot: bool = True
+
+
+@dataclass
+class EpisodeResult:
+    controller: str
+    robot: str
+    case: str
+    seed: int
+    rms_error: float
+    max_error: float
+    torque_rms: float
+    torque_tv: float
+    settle_time: float
+    seconds: float
+    unstable: bool
+    trace_t: list = field(default_factory=list, repr=False)
+    trace_error: list = field(default_factory=list, repr=False)
+
+
+def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, episode_seconds: float) -> EpisodeResult:
+    import gymnasium as gym
+
+    import robot_envs  # noqa: F401  (registers the envs in a worker process)
+
+    spec = CASES[case]
+    kwargs = {"episode_seconds": episode_seconds, **spec["env"]}
+    env = gym.make(env_id, robot=robot, controller=controller, disable_env_checker=True, **kwargs)
+    try:
+        env.reset(seed=seed, options=spec["options"])
+        zero = np.zeros(env.action_space.shape, dtype=np.float32)
+        times, errors, torques, tv = [], [], [], 0.0
+        start = time.perf_counter()
+        while True:
+            _, _, terminated, truncated, info = env.step(zero)
+            times.append(info["time"])
+            errors.append(info["tracking_error"])
+            torques.append(info["torque"])
+            if info["time"] > spec["window"]:
+                tv += info["torque_variation"]
+            if terminated or truncated:
+                break
+        seconds = time.perf_counter() - start
+    finally:
+        env.close()
+    t = np.array(times)
+    err = np.array(errors)
+    tau = np.array(torques)
+    inside = t > spec["window"]
+    we, wt = err[inside], tau[inside]
+    per_step = np.abs(err).max(axis=1)
+    outside = np.nonzero(~(per_step <= SETTLE_TOLERANCE))[0]
+    settle = 0.0 if len(outside) == 0 else (float(t[outside[-1]]) if outside[-1] + 1 < len(t) else math.inf)
+    unstable = bool(info["unstable"])
+    return EpisodeResult(
+        controller, robot, case, seed,
+        rms_error=float(np.sqrt(np.mean(we**2))) if not unstable else math.inf,
+        max_error=float(np.abs(we).max()) if not unstable else math.inf,
+        torque_rms=float(np.sqrt(np.mean(wt**2))),
+        torque_tv=float(tv), settle_time=settle, seconds=seconds, unstable=unstable,
+        trace_t=t.tolist(), trace_error=np.linalg.norm(err, axis=1).tolist(),
+    )
+
+
+def _mean_ci(values) -> tuple[float, float]:
+    from scipy import stats
+
+    v = np.asarray(values, float)
+    if len(v) < 2 or not np.all(np.isfinite(v)):
+        return float(np.mean(v)), float("nan")
+    return float(v.mean()), float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v)))
+
+
+def summarize(results: list[EpisodeResult]) -> list[dict]:
+    rows = []
+    keys = sorted({(r.robot, r.case, r.controller) for r in results}, key=lambda k: (k[0], list(CASES).index(k[1]), k[2]))
+    for robot, case, controller in keys:
+        group = [r for r in results if (r.robot, r.case, r.controller) == (robot, case, controller)]
+        row = {"robot": robot, "case": case, "controller": controller, "episodes": len(group),
+               "unstable": sum(r.unstable for r in group)}
+        for metric in ("rms_error", "max_error", "torque_rms", "torque_tv", "settle_time", "seconds"):
+            mean, ci = _mean_ci([getattr(r, metric) for r in group])
+            row[metric], row[metric + "_ci95"] = mean, ci
+        rows.append(row)
+    return rows
+
+
+def format_table(rows: list[dict]) -> str:
+    head = f"{'robot':10s} {'case':10s} {'controller':16s} {'RMS err (rad)':>22s} {'max err':>10s} {'τ RMS':>8s} {'τ TV':>10s} {'settle s':>8s} {'ep s':>6s} {'unst':>4s}"
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        ci = r["rms_error_ci95"]
+        rms = f"{r['rms_error']:.3e}" + (f" ±{ci:.1e}" if np.isfinite(ci) else "")
+        lines.append(
+            f"{r['robot']:10s} {r['case']:10s} {r['controller']:16s} {rms:>22s} {r['max_error']:10.3e} {r['torque_rms']:8.2f} "
+            f"{r['torque_tv']:10.1f} {r['settle_time']:8.3f} {r['seconds']:6.2f} {r['unstable']:4d}"
+        )
+    return "\n".join(lines)
+
+
+def plot(results: list[EpisodeResult], path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = sorted({(r.robot, r.case) for r in results}, key=lambda k: (k[0], list(CASES).index(k[1])))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 3.2 * len(panels)), squeeze=False)
+    first_seed = min(r.seed for r in results)
+    for ax, (robot, case) in zip(axes[:, 0], panels):
+        for r in sorted(results, key=lambda r: r.controller):
+            if (r.robot, r.case, r.seed) == (robot, case, first_seed):
+                ax.semilogy(r.trace_t, np.maximum(r.trace_error, 1e-9), label=r.controller, lw=1)
+        ax.set_title(f"{robot} — {case} (seed {first_seed})")
+        ax.set_ylabel("‖q̄ − q‖ (rad)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[-1, 0].set_xlabel("t (s)")
+    axes[0, 0].legend(ncol=4, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def evaluate(config: EvalConfig = EvalConfig(), echo=print) -> list[dict]:
+    """Run the grid, print the table, write results.json, results.csv, episodes.csv and error_vs_time.png."""
+    from robot_envs.control import JOINT_CONTROLLERS
+
+    controllers = config.controllers or tuple(JOINT_CONTROLLERS)
+    unknown = [c for c in controllers if c not in JOINT_CONTROLLERS]
+    if unknown:
+        raise ValueError(f"unknown controller(s) {unknown}; choose from: {', '.join(JOINT_CONTROLLERS)}")
+    bad_cases = [c for c in config.cases if c not in CASES]
+    if bad_cases:
+        raise ValueError(f"unknown case(s) {bad_cases}; choose from: {', '.join(CASES)}")
+    jobs = [(config.env_id, c, robot, case, seed, config.episode_seconds)
+            for robot in config.robots for case in config.cases for c in controllers for seed in config.seeds]
+    echo(f"evaluate: {len(jobs)} episodes ({len(controllers)} controllers × {len(config.robots)} robots × "
+         f"{len(config.cases)} cases × {len(config.seeds)} seeds) on {config.workers} worker(s)")
+    start = time.perf_counter()
+    if config.workers > 1:
+        with ProcessPoolExecutor(config.workers) as pool:
+            results = list(pool.map(run_episode, *zip(*jobs)))
+    else:
+        results = [run_episode(*job) for job in jobs]
+    rows = summarize(results)
+    echo(format_table(rows))
+    os.makedirs(config.out_dir, exist_ok=True)
+    with open(os.path.join(config.out_dir, "results.json"), "w") as f:
+        json.dump({"config": asdict(config), "rows": rows, "wall_seconds": time.perf_counter() - start}, f, indent=1)
+    with open(os.path.join(config.out_dir, "results.csv"), "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    with open(os.path.join(config.out_dir, "episodes.csv"), "w", newline="") as f:
+        fields = [k for k in asdict(results[0]) if not k.startswith("trace")]
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows({k: v for k, v in asdict(r).items() if k in fields} for r in results)
+    if config.plot:
+        plot(results, os.path.join(config.out_dir, "error_vs_time.png"))
+    echo(f"wrote {config.out_dir}/results.json, results.csv, episodes.csv" + (", error_vs_time.png" if config.plot else "")
+         + f" in {time.perf_counter() - start:.0f} s")
+    return rows
