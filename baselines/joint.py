@@ -253,16 +253,24 @@ class RobustInverseDynamics(ComputedTorque):
 @dataclass(frozen=True)
 class AdaptiveGains:
     """omega_n (rad/s), zeta: spec (Λ = ω_n, K_D = (2ζ−1)ω_n b: both error poles at ω_n when ζ = 1);
-    adaptation_rate γ: K_π⁻¹ = γ I (units of π per (N·m·rad/s·s))."""
+    adaptation_rate γ and normalization ν: K_π⁻¹ = γ I / (1 + ‖Y‖²_F / ν²); normalization=None gives the
+    notes' constant K_π⁻¹ = γ I."""
 
     omega_n: Optional[float] = None
     zeta: Optional[float] = None
-    adaptation_rate: float = 1.0
+    adaptation_rate: float = 10.0
+    normalization: Optional[float] = 10.0
 
 
 class AdaptiveInverseDynamics(_JointController):
     """Slotine–Li adaptive control: τ = Y(q, q̇, q̇_r, q̈_r) π̂ + K_D σ, π̂̇ = K_π⁻¹ Yᵀ σ, with
-    q̇_r = q̄̇ + Λq̃, q̈_r = q̄̈ + Λq̃̇, σ = q̇_r − q̇."""
+    q̇_r = q̄̇ + Λq̃, q̈_r = q̄̈ + Λq̃̇, σ = q̇_r − q̇.
+
+    Departure from the notes: the gain is normalized, K_π⁻¹ = γI/(1 + ‖Y‖²_F/ν²) (the normalized gradient
+    law of Ioannou & Sun, Robust Adaptive Control, ch. 8). At 1 kHz a constant γI large enough to learn a
+    2 kg payload in seconds drives the light wrist links' inertia estimates through zero within one env step
+    after a 0.2 rad step error (B̂ indefinite, divergence); the normalization bounds the per-step update
+    where ‖Y‖ is large and leaves smooth tracking, where ‖Y‖ ≲ ν, at the notes' law."""
 
     Gains = AdaptiveGains
 
@@ -272,6 +280,10 @@ class AdaptiveInverseDynamics(_JointController):
         self.lam = self.spec.omega_n
         self.kd = (2 * self.spec.zeta - 1) * self.spec.omega_n * self.b
         self.gamma = float(self.gains.adaptation_rate)
+        nu = self.gains.normalization
+        if self.gamma < 0 or (nu is not None and not nu > 0):
+            raise ValueError(f"adaptation_rate must be >= 0 and normalization > 0 (or None), got {self.gamma}, {nu}")
+        self.inv_nu2 = 0.0 if nu is None else 1.0 / nu**2
         self.pi0 = self.model.parameters()
 
     def reset(self):
@@ -284,5 +296,5 @@ class AdaptiveInverseDynamics(_JointController):
         sigma = ed + self.lam * e
         y = self.model.slotine_li_regressor(state.q, state.qd, qd_r, qdd_r)
         tau = y @ self.pi_hat + self.kd * sigma
-        self.pi_hat += (self.gamma * self.dt) * (y.T @ sigma)
+        self.pi_hat += (self.gamma * self.dt / (1.0 + self.inv_nu2 * float(np.sum(y * y)))) * (y.T @ sigma)
         return tau

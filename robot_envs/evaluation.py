@@ -5,7 +5,7 @@ Metrics per episode (from `info`, sampled at every env step inside the window):
   max_error   max |tracking_error|                                   (rad)
   torque_rms  √(mean of torque²)                                     (N·m)
   torque_tv   Σ torque_variation (total variation of τ over physics steps: chattering)  (N·m)
-  settle_time first time after which max |error| stays ≤ 1e-3 rad   (s; regulation case)
+  settle_time time after which max |error| stays ≤ 1e-3 rad          (s; regulation case only; inf: never)
   seconds     wall-clock time of the episode                         (s)
 Each (controller, robot, case) row reports the mean over seeds and a 95 % t-interval half-width.
 """
@@ -94,6 +94,8 @@ def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, 
     per_step = np.abs(err).max(axis=1)
     outside = np.nonzero(~(per_step <= SETTLE_TOLERANCE))[0]
     settle = 0.0 if len(outside) == 0 else (float(t[outside[-1]]) if outside[-1] + 1 < len(t) else math.inf)
+    if case != "regulation":
+        settle = math.nan
     unstable = bool(info["unstable"])
     return EpisodeResult(
         controller, robot, case, seed,
@@ -109,6 +111,8 @@ def _mean_ci(values) -> tuple[float, float]:
     from scipy import stats
 
     v = np.asarray(values, float)
+    if np.all(np.isnan(v)):
+        return math.nan, math.nan
     if len(v) < 2 or not np.all(np.isfinite(v)):
         return float(np.mean(v)), float("nan")
     return float(v.mean()), float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v)))
@@ -136,7 +140,7 @@ def format_table(rows: list[dict]) -> str:
         rms = f"{r['rms_error']:.3e}" + (f" ±{ci:.1e}" if np.isfinite(ci) else "")
         lines.append(
             f"{r['robot']:10s} {r['case']:10s} {r['controller']:16s} {rms:>22s} {r['max_error']:10.3e} {r['torque_rms']:8.2f} "
-            f"{r['torque_tv']:10.1f} {r['settle_time']:8.3f} {r['seconds']:6.2f} {r['unstable']:4d}"
+            f"{r['torque_tv']:10.1f} {'-' if math.isnan(r['settle_time']) else format(r['settle_time'], '8.3f'):>8s} {r['seconds']:6.2f} {r['unstable']:4d}"
         )
     return "\n".join(lines)
 
