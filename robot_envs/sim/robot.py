@@ -1,9 +1,10 @@
 """A torque-controlled fixed-base arm in a World.
 
 At load: inertias from the URDF (URDF_USE_INERTIA_FROM_FILE), the default velocity motors disabled, link
-linear/angular damping and joint damping set to zero, so that what PyBullet integrates is exactly
-B(q)q̈ + C(q,q̇)q̇ + g(q) = τ. PyBullet does not clip TORQUE_CONTROL: `apply_torque` clips to the effort
-limits and returns what it applied.
+linear/angular damping and joint damping set to zero, and PyBullet's default 100 rad/s joint-speed cap
+lifted, so that what PyBullet integrates is exactly B(q)q̈ + C(q,q̇)q̇ + g(q) = τ. PyBullet does not clip
+TORQUE_CONTROL and adds up every torque sent before a step: `apply_torque` clips to the effort limits,
+returns what it applied, and a second call before the next step replaces the first.
 """
 
 from __future__ import annotations
@@ -15,6 +16,10 @@ import pybullet as pb
 
 from robot_envs import urdf
 from robot_envs.sim.world import World
+
+#: PyBullet caps joint speeds at 100 rad/s by default, which a light wrist under a 300 N·m limit reaches
+#: in one millisecond; the cap is lifted far above any limit (divergence is the env's to detect).
+MAX_JOINT_SPEED = 1e6
 
 
 @dataclass(frozen=True)
@@ -64,10 +69,14 @@ class Robot:
             raise urdf.URDFError(f"joints {bad} of '{urdf_path}' have no positive effort limit; torque control needs one")
         for link in [-1] + list(range(n_links)):
             pb.changeDynamics(self.body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, physicsClientId=cid)
+            # In a separate call: combined with jointDamping in one call, PyBullet keeps the URDF damping.
+            pb.changeDynamics(self.body, link, maxJointVelocity=MAX_JOINT_SPEED, physicsClientId=cid)
         self.set_coulomb_friction(np.zeros(self.dof))
         self._get_states = pb.getJointStates
         self._set_motors = pb.setJointMotorControlArray
         self._lo, self._hi = -self.limits.effort, self.limits.effort
+        self._applied_at, self._pending = -1, []
+        self._base_inertial = pb.getDynamicsInfo(self.body, -1, physicsClientId=cid)[3:5]
 
     # -- state -------------------------------------------------------------------------------------
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -84,9 +93,12 @@ class Robot:
         """Clip the motor torque τ to ±effort limits and send it (plus an unclipped plant-side disturbance
         such as friction or torque noise) for the next step; return the clipped motor torque."""
         applied = np.minimum(np.maximum(tau, self._lo), self._hi)
-        sent = applied if disturbance is None else applied + disturbance
-        # A list crosses into PyBullet faster than an array.
-        self._set_motors(self.body, self.joint_indices, pb.TORQUE_CONTROL, forces=sent.tolist(), physicsClientId=self._cid)
+        sent = (applied if disturbance is None else applied + disturbance).tolist()  # a list crosses faster
+        if self._applied_at == self.world.steps:
+            # PyBullet adds torques sent before one step; cancel the pending one exactly (x + (−x) = 0).
+            self._set_motors(self.body, self.joint_indices, pb.TORQUE_CONTROL, forces=[-f for f in self._pending], physicsClientId=self._cid)
+        self._set_motors(self.body, self.joint_indices, pb.TORQUE_CONTROL, forces=sent, physicsClientId=self._cid)
+        self._applied_at, self._pending = self.world.steps, sent
         return applied
 
     def set_coulomb_friction(self, friction: np.ndarray) -> None:
@@ -112,14 +124,21 @@ class Robot:
         return out
 
     def link_pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
-        """World position (m) and rotation matrix of a URDF link frame."""
+        """World position (m) and rotation matrix of a URDF link frame.
+
+        PyBullet returns the link frame in single precision but the centre-of-mass frame in double, so the
+        link frame is rebuilt from the latter and the local inertial frame: R = R_c R_lᵀ, p = p_c − R p_l."""
         index = self.link_index[link]
         if index == -1:
-            pos, orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=self._cid)
+            com_pos, com_orn = pb.getBasePositionAndOrientation(self.body, physicsClientId=self._cid)
+            local_pos, local_orn = self._base_inertial
         else:
             s = pb.getLinkState(self.body, index, computeForwardKinematics=True, physicsClientId=self._cid)
-            pos, orn = s[4], s[5]
-        return np.array(pos), np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+            com_pos, com_orn, local_pos, local_orn = s[0], s[1], s[2], s[3]
+        rc = np.array(pb.getMatrixFromQuaternion(com_orn)).reshape(3, 3)
+        rl = np.array(pb.getMatrixFromQuaternion(local_orn)).reshape(3, 3)
+        rot = rc @ rl.T
+        return np.array(com_pos) - rot @ np.array(local_pos), rot
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """PyBullet's own inverse dynamics (for cross-checks)."""

@@ -36,10 +36,13 @@ class World:
         pb.setGravity(*config.gravity, physicsClientId=self.client)
         pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=self.client)
         self._step = pb.stepSimulation
+        #: Physics steps taken since the world was made (restore_state does not rewind it).
+        self.steps = 0
         self._camera = dict(distance=1.6, yaw=50.0, pitch=-30.0, target=(0.0, 0.0, 0.4))
 
     def step(self) -> None:
         self._step(physicsClientId=self.client)
+        self.steps += 1
 
     def save_state(self) -> int:
         return pb.saveState(physicsClientId=self.client)

@@ -1,0 +1,413 @@
+"""robot_envs/JointTracking-v0: API conformance, seeding, the default references, the zero-action
+equivalence with a standalone controller loop, torque modes, bad input, divergence, isolation between
+envs, the uncertainty options and rendering."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import gymnasium.utils.env_checker
+import numpy as np
+import pytest
+
+import baselines
+import robot_envs  # noqa: F401  (registers the env)
+from robot_envs.control import JOINT_CONTROLLERS, JointReference, JointState
+from robot_envs.envs.plant import make_plant
+from robot_envs.robots import ROBOT_NAMES
+from robot_envs.sim import World
+
+ENV_ID = "robot_envs/JointTracking-v0"
+N = 7  # panda
+
+
+def make(**kwargs):
+    return gym.make(ENV_ID, **kwargs)
+
+
+@pytest.fixture
+def env_factory():
+    """make(**kwargs) -> env; every env made is closed at teardown."""
+    made = []
+
+    def factory(**kwargs):
+        env = make(**kwargs)
+        made.append(env)
+        return env
+
+    yield factory
+    for env in made:
+        env.close()
+
+
+def rollout(env, steps, seed=0, action=None):
+    """(obs list, info list) for `steps` steps of a constant action (zeros by default); stops at truncation."""
+    obs, _ = env.reset(seed=seed)
+    n = env.action_space.shape[0]
+    action = np.zeros(n) if action is None else action
+    observations, infos = [obs], []
+    for _ in range(steps):
+        obs, _, terminated, truncated, info = env.step(action)
+        assert terminated is False
+        observations.append(obs)
+        infos.append(info)
+        if truncated:
+            break
+    return observations, infos
+
+
+# -- API conformance ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("controller", [None, "computed_torque", "pid"])
+def test_gymnasium_check_env(env_factory, controller):
+    env = env_factory(controller=controller, episode_seconds=1.0)
+    env.unwrapped.action_space.seed(0)  # check_env samples actions: make the check reproducible
+    with warnings.catch_warnings():
+        # Box(-inf, inf) observation bounds are warned about; they are documented.
+        warnings.simplefilter("ignore")
+        # The render check makes env.spec with every metadata render mode, including "human" (a PyBullet
+        # GUI): without an X server PyBullet exits the process. rgb_array is tested below.
+        gym.utils.env_checker.check_env(env.unwrapped, skip_render_check=True)
+
+
+@pytest.mark.parametrize("controller", [None, "computed_torque"])
+def test_sb3_check_env(env_factory, controller):
+    from stable_baselines3.common.env_checker import check_env
+
+    env = env_factory(controller=controller, episode_seconds=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        check_env(env.unwrapped, warn=True)
+
+
+def test_spaces(env_factory):
+    env = env_factory(controller="computed_torque")
+    assert env.action_space.shape == (N,) and env.action_space.dtype == np.float32
+    np.testing.assert_array_equal(env.action_space.low, -1.0)
+    np.testing.assert_array_equal(env.action_space.high, 1.0)
+    assert env.observation_space.shape == (6 * N,) and env.observation_space.dtype == np.float32
+    u = env.unwrapped
+    assert u.frame_skip == 20 and u.physics_dt == 1e-3 and u.episode_steps == 500
+
+
+# -- seeding -------------------------------------------------------------------------------------------
+def test_reset_seed_determinism(env_factory):
+    env = env_factory(controller="computed_torque")
+    u = env.unwrapped
+    obs_a, _ = env.reset(seed=7)
+    ref_a = [x.copy() for x in (u._ref_q, u._ref_qd, u._ref_qdd)]
+    env.step(np.full(N, 0.3))  # something in between
+    obs_b, _ = env.reset(seed=7)
+    np.testing.assert_array_equal(obs_a, obs_b)
+    for a, b in zip(ref_a, (u._ref_q, u._ref_qd, u._ref_qdd)):
+        np.testing.assert_array_equal(a, b)
+    obs_c, _ = env.reset(seed=8)
+    assert not np.array_equal(obs_a, obs_c)
+    assert np.abs(ref_a[0] - u._ref_q).max() > 1e-2
+
+
+def test_same_seed_same_episode(env_factory):
+    env_a = env_factory(controller="pid")
+    env_b = env_factory(controller="pid")
+    obs_a, infos_a = rollout(env_a, 50, seed=3)
+    obs_b, infos_b = rollout(env_b, 50, seed=3)
+    np.testing.assert_array_equal(np.array(obs_a), np.array(obs_b))
+    np.testing.assert_array_equal(np.array([i["torque"] for i in infos_a]), np.array([i["torque"] for i in infos_b]))
+
+
+# -- the default references ----------------------------------------------------------------------------
+SEEDS = (0, 1, 2, 3, 4)
+
+
+def _limits_and_reference(env, seed):
+    env.reset(seed=seed)
+    u = env.unwrapped
+    return u.robot.limits, u._ref_q, u._ref_qd
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_multisine_amplitude_speed_and_limits(env_factory, seed):
+    env = env_factory()
+    lim, q, qd = _limits_and_reference(env, seed)
+    cfg = env.unwrapped.trajectory_config
+    # Where the limits allow an amplitude of 0.3 rad (range minus margins), every joint must swing ±0.3 rad.
+    allowed = 0.5 * ((lim.upper - cfg.margin) - (lim.lower + cfg.margin)) >= 0.3
+    assert allowed.all()  # the Panda's limits allow it on every joint
+    amplitude = 0.5 * (q.max(axis=0) - q.min(axis=0))
+    peak_speed = np.abs(qd).max(axis=0)
+    assert np.all(q >= lim.lower) and np.all(q <= lim.upper)
+    assert np.all(q >= lim.lower + cfg.margin - 1e-12) and np.all(q <= lim.upper - cfg.margin + 1e-12)
+    assert np.all(peak_speed >= 0.5), f"peak |qd_ref| per joint {np.round(peak_speed, 3)}"
+    assert np.all(amplitude[allowed] >= 0.3), f"reference amplitude per joint {np.round(amplitude, 3)} rad (seed {seed})"
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_quintic_inside_limits(env_factory, seed):
+    env = env_factory(trajectory="quintic")
+    lim, q, qd = _limits_and_reference(env, seed)
+    margin = env.unwrapped.trajectory_config.margin
+    assert np.all(q >= lim.lower + margin - 1e-12) and np.all(q <= lim.upper - margin + 1e-12)
+    assert np.all(np.isfinite(qd))
+    assert np.abs(q - q[0]).max() > 0.1  # it moves
+
+
+@pytest.mark.parametrize("trajectory", ["multisine", "quintic"])
+def test_episode_starts_on_reference(env_factory, trajectory):
+    env = env_factory(controller="computed_torque", trajectory=trajectory)
+    u = env.unwrapped
+    for seed in (0, 1):
+        obs, info = env.reset(seed=seed)
+        q, qd = u.robot.state()
+        np.testing.assert_allclose(q, u._ref_q[0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(qd, u._ref_qd[0], rtol=0, atol=1e-12)
+        q_ref0, qd_ref0, qdd_ref0 = (x[0] for x in u.trajectory.sample(np.array([0.0])))
+        np.testing.assert_array_equal(obs[:N], q_ref0.astype(np.float32))
+        np.testing.assert_array_equal(obs[N:2 * N], qd_ref0.astype(np.float32))
+        np.testing.assert_array_equal(obs[2 * N:3 * N], q_ref0.astype(np.float32))
+        np.testing.assert_array_equal(obs[3 * N:4 * N], qd_ref0.astype(np.float32))
+        np.testing.assert_array_equal(obs[4 * N:5 * N], qdd_ref0.astype(np.float32))
+        assert np.abs(obs[5 * N:]).max() <= 1e-6
+
+
+# -- zero action = the standalone controller ------------------------------------------------------------
+@pytest.mark.parametrize("name", ["computed_torque", "pid", "adaptive"])
+def test_zero_action_reproduces_standalone_controller(env_factory, name):
+    steps = 100  # 2 s, 2000 physics steps
+    env = env_factory(robot="panda", controller=name)
+    u = env.unwrapped
+    rollout(env, steps, seed=5)
+    q_env, qd_env = u.robot.state()
+
+    world = World()
+    try:
+        plant = make_plant(world, "panda")
+        dt = u.physics_dt
+        ctrl = baselines.make(name, plant.model, dt)
+        n_phys = steps * u.frame_skip
+        grid = np.arange(n_phys + 1) * dt
+        ref_q, ref_qd, ref_qdd = u.trajectory.sample(grid)
+        plant.robot.set_state(ref_q[0], ref_qd[0])
+        ctrl.reset()
+        for k in range(n_phys):
+            q, qd = plant.robot.state()
+            tau = ctrl(JointState(q, qd, k * dt), JointReference(ref_q[k], ref_qd[k], ref_qdd[k]))
+            plant.robot.apply_torque(tau)
+            world.step()
+        q_alone, qd_alone = plant.robot.state()
+    finally:
+        world.close()
+    assert np.abs(q_env - ref_q[-1]).max() < 0.1  # a real run, not a trivial one
+    np.testing.assert_allclose(q_env, q_alone, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qd_env, qd_alone, rtol=0, atol=1e-12)
+
+
+# -- observation and info ------------------------------------------------------------------------------
+@pytest.mark.parametrize("controller", ["computed_torque", "pd_gravity"])
+def test_observation_and_info(env_factory, controller):
+    env = env_factory(controller=controller, controller_kwargs={"kp": 1e7, "kd": 1e5} if controller == "computed_torque" else None)
+    u = env.unwrapped
+    observations, infos = rollout(env, 60, seed=1, action=np.full(N, 0.5))
+    for obs in observations:
+        assert obs.dtype == np.float32 and np.all(np.isfinite(obs))
+        assert env.observation_space.contains(obs)
+    for info in infos:
+        assert {"tracking_error", "torque", "torque_variation", "unstable"} <= set(info)
+        assert info["tracking_error"].shape == (N,) and info["torque"].shape == (N,)
+        assert np.all(np.abs(info["torque"]) <= u.effort)
+        assert info["torque_variation"] >= 0 and info["unstable"] is False
+    if controller == "computed_torque":
+        # These gains saturate the motors: the clipping must show in info["torque"].
+        saturated = np.array([np.isclose(np.abs(i["torque"]), u.effort) for i in infos])
+        assert saturated.any()
+
+
+# -- raw torque mode -----------------------------------------------------------------------------------
+def test_raw_torque_mode(env_factory):
+    env = env_factory()  # controller=None
+    u = env.unwrapped
+    env.reset(seed=0)
+    a = np.array([0.1, -0.2, 0.05, -0.3, 0.25, -0.1, 0.02])
+    _, _, _, _, info = env.step(a)
+    np.testing.assert_allclose(info["torque"], a * u.effort, rtol=0, atol=1e-12)
+
+    # Beyond [-1, 1] the action is clipped: same step as ±1.
+    big = np.array([3.0, -5.0, 1.5, -1.01, 2.0, -7.0, 100.0])
+    results = []
+    for action in (big, np.clip(big, -1, 1)):
+        env.reset(seed=0)
+        obs, reward, _, _, info = env.step(action)
+        results.append((obs, reward, info["torque"]))
+    np.testing.assert_allclose(results[0][2], np.sign(big) * u.effort, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(results[0][0], results[1][0])
+    np.testing.assert_array_equal(results[0][2], results[1][2])
+    assert results[0][1] == results[1][1]
+
+
+def test_residual_is_added_to_controller(env_factory):
+    env = env_factory(controller="computed_torque")
+    u = env.unwrapped
+    env.reset(seed=0)
+    q, qd = u.robot.state()
+    a = np.full(N, 0.5)
+    # The first physics step's torque is the controller's plus the residual; compare the first step alone.
+    env1 = env_factory(controller="computed_torque", control_dt=1e-3)
+    env1.reset(seed=0)
+    _, _, _, _, info = env1.step(a)
+    ctrl = baselines.make("computed_torque", u.model, u.physics_dt)
+    tau = ctrl(JointState(q, qd, 0.0), JointReference(u._ref_q[0], u._ref_qd[0], u._ref_qdd[0]))
+    np.testing.assert_allclose(info["torque"], np.clip(tau + a * u.residual_scale * u.effort, -u.effort, u.effort), rtol=0, atol=1e-9)
+
+
+# -- bad input -----------------------------------------------------------------------------------------
+def test_unknown_robot():
+    with pytest.raises(ValueError) as exc:
+        make(robot="ur5")
+    for name in ROBOT_NAMES:
+        assert name in str(exc.value)
+
+
+def test_missing_urdf_path():
+    with pytest.raises(FileNotFoundError):
+        make(robot="/nonexistent/arm.urdf")
+
+
+def test_unknown_controller():
+    with pytest.raises(ValueError) as exc:
+        make(controller="lqr")
+    for name in JOINT_CONTROLLERS:
+        assert name in str(exc.value)
+
+
+def test_unknown_controller_kwarg():
+    with pytest.raises(ValueError) as exc:
+        make(controller="pid", controller_kwargs={"kpp": 1.0})
+    for key in ("kpp", "omega_n", "zeta", "kp", "ki", "kd"):
+        assert key in str(exc.value)
+
+
+def test_unknown_trajectory():
+    with pytest.raises(ValueError) as exc:
+        make(trajectory="circle")
+    assert "multisine" in str(exc.value) and "quintic" in str(exc.value)
+
+
+@pytest.mark.parametrize("action", [np.zeros(N - 1), np.zeros((1, N)), np.full(N, np.nan), np.r_[np.zeros(N - 1), np.inf], np.r_[-np.inf, np.zeros(N - 1)]],
+                         ids=["short", "2d", "nan", "inf", "-inf"])
+def test_bad_action(env_factory, action):
+    env = env_factory(controller="computed_torque")
+    env.reset(seed=0)
+    with pytest.raises(ValueError):
+        env.step(action)
+
+
+# -- divergence ----------------------------------------------------------------------------------------
+class _NaNController:
+    def reset(self):
+        pass
+
+    def __call__(self, state, reference, residual=None):
+        return np.full(len(state.q), np.nan)
+
+
+@pytest.mark.parametrize("kwargs", [
+    dict(robot="panda", controller="computed_torque", controller_kwargs={"kd": -50.0}),
+    dict(robot="kuka_iiwa", controller="computed_torque", controller_kwargs={"kp": 1e7, "kd": 1e5}),
+    dict(robot="panda", controller="pid", controller_kwargs={"kd": -20.0}),
+    dict(robot="panda", controller=_NaNController()),
+], ids=["ct-negative-kd", "kuka-ct-1e7", "pid-negative-kd", "nan-controller"])
+def test_divergence_truncates_unstable(env_factory, kwargs):
+    env = env_factory(**kwargs)
+    u = env.unwrapped
+    obs, infos = rollout(env, u.episode_steps, seed=0)
+    last = infos[-1]
+    assert len(infos) < u.episode_steps, "the episode ran to its end"
+    assert last["unstable"] is True
+    assert all(i["unstable"] is False for i in infos[:-1])
+    assert np.all(np.isfinite(obs[-1])) and env.observation_space.contains(obs[-1])
+    # A reset recovers a clean episode.
+    obs0, _ = env.reset(seed=0)
+    assert np.all(np.isfinite(obs0))
+    np.testing.assert_allclose(u.robot.state()[0], u._ref_q[0], rtol=0, atol=1e-12)
+
+
+# -- isolation -----------------------------------------------------------------------------------------
+def test_two_envs_interleaved_match_one_alone(env_factory):
+    steps = 40
+    alone, _ = rollout(env_factory(controller="computed_torque"), steps, seed=11)
+    alone_b, _ = rollout(env_factory(robot="kuka_iiwa", controller="pid"), steps, seed=12)
+
+    env_a = env_factory(controller="computed_torque")
+    env_b = env_factory(robot="kuka_iiwa", controller="pid")
+    obs_a = [env_a.reset(seed=11)[0]]
+    obs_b = [env_b.reset(seed=12)[0]]
+    for _ in range(steps):
+        obs_a.append(env_a.step(np.zeros(N))[0])
+        obs_b.append(env_b.step(np.zeros(N))[0])
+    np.testing.assert_array_equal(np.array(alone), np.array(obs_a))
+    np.testing.assert_array_equal(np.array(alone_b), np.array(obs_b))
+
+
+# -- uncertainty options -------------------------------------------------------------------------------
+def _rms_error(env, steps, seed=0):
+    _, infos = rollout(env, steps, seed=seed)
+    return float(np.sqrt(np.mean(np.square([i["tracking_error"] for i in infos]))))
+
+
+@pytest.fixture(scope="module")
+def nominal_ct_rms():
+    env = make(controller="computed_torque", episode_seconds=4.0)
+    try:
+        return _rms_error(env, 200)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("kwargs", [{"payload_mass": 2.0}, {"model_mass_error": 0.2}, {"model_mass_error": -0.2}])
+def test_model_uncertainty_increases_computed_torque_error(env_factory, nominal_ct_rms, kwargs):
+    rms = _rms_error(env_factory(controller="computed_torque", episode_seconds=4.0, **kwargs), 200)
+    assert rms > 5 * nominal_ct_rms, (rms, nominal_ct_rms)
+
+
+def test_payload_is_unknown_to_controller_model(env_factory):
+    u = env_factory(controller="computed_torque", payload_mass=2.0).unwrapped
+    nominal = env_factory(controller="computed_torque").unwrapped
+    q = u.model.home
+    np.testing.assert_allclose(u.model.parameters(), nominal.model.parameters(), rtol=0, atol=1e-12)
+    assert np.abs(u.plant_model.gravity(q) - u.model.gravity(q)).max() > 1.0
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"viscous_friction": 0.5},
+    {"coulomb_friction": [1.0, 1.0, 1.0, 1.0, 0.3, 0.3, 0.3]},
+    {"torque_noise_std": 0.5},
+    {"encoder_noise_std": 1e-4, "velocity_noise_std": 1e-3},
+], ids=["viscous", "coulomb", "torque-noise", "sensor-noise"])
+def test_friction_and_noise_deterministic_per_seed(env_factory, kwargs):
+    env = env_factory(controller="computed_torque", episode_seconds=2.0, **kwargs)
+    nominal, _ = rollout(env_factory(controller="computed_torque", episode_seconds=2.0), 100, seed=0)
+    runs = [rollout(env, 100, seed=s) for s in (0, 0, 1)]
+    (obs0, info0), (obs1, info1), (obs2, _) = runs
+    assert all(np.all(np.isfinite(o)) for o in obs0) and not any(i["unstable"] for i in info0)
+    np.testing.assert_array_equal(np.array(obs0), np.array(obs1))
+    np.testing.assert_array_equal(np.array([i["torque"] for i in info0]), np.array([i["torque"] for i in info1]))
+    assert not np.array_equal(np.array(obs0), np.array(obs2))
+    # The option has an effect.
+    assert not np.array_equal(np.array(obs0), np.array(nominal))
+
+
+def test_invalid_uncertainty_values():
+    for kwargs in ({"payload_mass": -1.0}, {"model_mass_error": -1.0}, {"viscous_friction": -0.1},
+                   {"torque_noise_std": -1.0}, {"control_dt": 0.0015}):
+        with pytest.raises(ValueError):
+            make(**kwargs)
+
+
+# -- rendering -----------------------------------------------------------------------------------------
+def test_render_rgb_array(env_factory):
+    env = env_factory(render_mode="rgb_array", controller="computed_torque")
+    env.reset(seed=0)
+    env.step(np.zeros(N))
+    frame = env.render()
+    assert isinstance(frame, np.ndarray) and frame.dtype == np.uint8
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.shape[0] > 0 and frame.shape[1] > 0
+    assert frame.std() > 0  # not a blank image
