@@ -59,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ev = sub.add_parser("evaluate", help="run every baseline on every registered env; table, JSON, CSV, plots under runs/")
     ev.add_argument("--controllers", type=_csv(str), help="comma-separated (default: all)")
-    ev.add_argument("--robots", type=_csv(str), help="comma-separated (default: panda,kuka_iiwa)")
+    ev.add_argument("--robots", type=_csv(str), help="comma-separated (default: panda,kuka_iiwa,panda_pybullet_data)")
     ev.add_argument("--cases", type=_csv(str), help="comma-separated: nominal,payload,regulation (default: all)")
     ev.add_argument("--seeds", type=_csv(int), help="comma-separated ints (default: 0,1,2)")
     ev.add_argument("--episode-seconds", type=float, default=10.0)

@@ -330,6 +330,15 @@ def test_divergence_truncates_unstable(env_factory, kwargs):
     np.testing.assert_allclose(u.robot.state()[0], u._ref_q[0], rtol=0, atol=1e-12)
 
 
+def test_unstable_step_returns_fresh_observation(env_factory):
+    """Gymnasium: every call returns new observation data (users keep it in buffers)."""
+    env = env_factory(robot="panda", controller="computed_torque", controller_kwargs={"kd": -50.0})
+    observations, infos = rollout(env, 500, seed=0)
+    assert infos[-1]["unstable"] is True
+    np.testing.assert_array_equal(observations[-1], observations[-2])  # the last finite observation, repeated
+    assert not np.shares_memory(observations[-1], observations[-2])
+
+
 # -- isolation -----------------------------------------------------------------------------------------
 def test_two_envs_interleaved_match_one_alone(env_factory):
     steps = 40

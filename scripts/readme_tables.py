@@ -1,0 +1,80 @@
+"""Print the README's result tables (markdown) from runs/evaluate/results.json and runs/bench/bench.json.
+
+Usage: robot-envs evaluate && robot-envs bench && python scripts/readme_tables.py
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "–"
+    if math.isinf(x):
+        return "∞"
+    return f"{x:.{digits}g}" if abs(x) >= 1e-2 else f"{x:.{digits - 1}e}"
+
+
+def results_table(rows) -> str:
+    out = ["| robot | case | controller | RMS error (rad) | ± 95 % | max error (rad) | τ RMS (N·m) | τ TV (N·m) | settle (s) | unstable |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['robot']} | {r['case']} | `{r['controller']}` | {_fmt(r['rms_error'])} | {_fmt(r['rms_error_ci95'], 2)} | "
+                   f"{_fmt(r['max_error'])} | {r['torque_rms']:.2f} | {r['torque_tv']:.0f} | {_fmt(r['settle_time'])} | {r['unstable']}/{r['episodes']} |")
+    return "\n".join(out)
+
+
+def bars_table(rows, bench) -> str:
+    get = {(r["robot"], r["case"], r["controller"]): r for r in rows}
+    ct = get[("panda", "nominal", "computed_torque")]["rms_error"]
+    pdg = get[("panda", "nominal", "pd_gravity")]["rms_error"]
+    ctp = get[("panda", "payload", "computed_torque")]
+    ad = get[("panda", "payload", "adaptive")]
+    rb = get[("panda", "payload", "robust")]
+    lines = ["| bar | measured | met |", "|---|---|---|"]
+    lines.append(f"| nominal Panda: `computed_torque` RMS ≤ 1e-4 rad | {_fmt(ct)} rad | {'yes' if ct <= 1e-4 else 'NO'} |")
+    lines.append(f"| `pd_gravity` RMS ≥ 50× `computed_torque`'s | {pdg / ct:.0f}× | {'yes' if pdg / ct >= 50 else 'NO'} |")
+    lines.append(f"| 2 kg payload, last 5 s: `adaptive` ≤ 1/5 of `computed_torque` | {ad['rms_error'] / ctp['rms_error']:.3f} | {'yes' if ad['rms_error'] <= ctp['rms_error'] / 5 else 'NO'} |")
+    lines.append(f"| 2 kg payload, last 5 s: `robust` ≤ 1/3 of `computed_torque` (τ TV {rb['torque_tv']:.0f} vs {ctp['torque_tv']:.0f} N·m) | {rb['rms_error'] / ctp['rms_error']:.3f} | {'yes' if rb['rms_error'] <= ctp['rms_error'] / 3 else 'NO'} |")
+    for (robot, case, c), r in sorted(get.items()):
+        if case == "regulation" and c == "pd_gravity":
+            ok = r["settle_time"] <= 3.0 and r["unstable"] == 0
+            lines.append(f"| `pd_gravity` regulation (0.2 rad on every joint) to ≤ 1e-3 rad within 3 s, {robot} | {_fmt(r['settle_time'])} s (mean of {r['episodes']}) | {'yes' if ok else 'NO'} |")
+    if bench:
+        ratio = bench["ratio_env_to_bare"]
+        lines.append(f"| bench: env ≤ 2.5× bare physics | {ratio:.2f}× | {'yes' if ratio <= 2.5 else 'NO'} |")
+        peer = bench.get("ratio_ours_to_panda_gym")
+        if peer:
+            lines.append(f"| bench: ≥ 1.5× panda-gym's env steps/s (goal 2×) | {peer:.2f}× | {'yes' if peer >= 1.5 else 'NO'}{'' if peer >= 2 else ' (goal 2× not reached)'} |")
+    return "\n".join(lines)
+
+
+def bench_table(b) -> str:
+    lines = ["| measure | value |", "|---|---|"]
+    lines.append(f"| env steps/s (20 physics steps each) | {b['env_steps_per_s']:.0f} |")
+    lines.append(f"| env µs per physics step | {b['env_us_per_physics_step']:.1f} |")
+    lines.append(f"| bare physics µs per step | {b['bare_us_per_physics_step']:.1f} |")
+    lines.append(f"| ratio env / bare | {b['ratio_env_to_bare']:.2f}× |")
+    if b.get("panda_gym_steps_per_s"):
+        lines.append(f"| panda-gym PandaReach-v3 env steps/s | {b['panda_gym_steps_per_s']:.0f} |")
+        lines.append(f"| ours / panda-gym | {b['ratio_ours_to_panda_gym']:.2f}× |")
+    return "\n".join(lines)
+
+
+def main() -> int:
+    rows = json.load(open("runs/evaluate/results.json"))["rows"]
+    try:
+        bench = json.load(open("runs/bench/bench.json"))
+    except FileNotFoundError:
+        bench = None
+    print("## results\n" + results_table(rows) + "\n\n## bars\n" + bars_table(rows, bench))
+    if bench:
+        print("\n## bench\n" + bench_table(bench))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,350 @@
+"""The joint-space baselines: gain formulas (pure functions), the robust and adaptive laws' algebra, gain
+validation and reset, and closed-loop behaviour in the real PyBullet env with numeric bounds.
+
+Closed-loop bars (the project's headline results) run full 10 s episodes and are marked slow; the
+regulation test and a short smoke run stay in the default selection."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import baselines
+import robot_envs  # noqa: F401  (registers the env)
+from baselines import gains as G
+from baselines.joint import PID, AdaptiveInverseDynamics, PICascade, RobustInverseDynamics
+from robot_envs.control import JOINT_CONTROLLERS, JointReference, JointState, load_entry_point
+from robot_envs.envs.plant import make_plant
+from robot_envs.robots import ROBOT_NAMES
+from robot_envs.sim import World
+
+ENV_ID = "robot_envs/JointTracking-v0"
+DT = 1e-3
+SPECS = [G.Spec(10.0, 1.0), G.Spec(12.0, 1.0), G.Spec(20.0, 0.7), G.Spec(15.0, 1.5)]
+B = np.array([0.87, 1.81, 1.26, 1.03, 0.028, 0.054, 0.0067])
+
+
+def _spec_id(spec):
+    return f"w{spec.omega_n:g}-z{spec.zeta:g}"
+
+
+def _expected_poles(spec, integral=True):
+    w, z = spec.omega_n, spec.zeta
+    disc = np.sqrt(complex(z * z - 1.0))
+    poles = [-z * w + w * disc, -z * w - w * disc]
+    if integral:
+        poles.append(-G.integral_pole_ratio(spec) * w)
+    return np.array(poles)
+
+
+def _assert_same_roots(coeffs, expected, w):
+    roots = np.roots(coeffs)
+    # Pair each expected pole with its nearest root (a double root is only good to ~sqrt(eps) relative).
+    remaining = list(roots)
+    for p in expected:
+        i = int(np.argmin([abs(r - p) for r in remaining]))
+        assert abs(remaining[i] - p) <= 1e-6 * w, (roots, expected)
+        remaining.pop(i)
+
+
+# -- gains: pure functions ------------------------------------------------------------------------------
+@pytest.mark.parametrize("spec", SPECS, ids=_spec_id)
+def test_pd_gains(spec):
+    kp, kd = G.pd(spec, B)
+    np.testing.assert_allclose(kp, spec.omega_n**2 * B, rtol=1e-15)
+    np.testing.assert_allclose(kd, 2 * spec.zeta * spec.omega_n * B, rtol=1e-15)
+    for i, b in enumerate(B):
+        _assert_same_roots([b, kd[i], kp[i]], _expected_poles(spec, integral=False), spec.omega_n)
+    kp1, kd1 = G.pd(spec)  # b = 1: acceleration-level gains
+    assert kp1 == pytest.approx(spec.omega_n**2) and kd1 == pytest.approx(2 * spec.zeta * spec.omega_n)
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=_spec_id)
+def test_pid_gains_place_poles(spec):
+    kp, ki, kd = G.pid(spec, B)
+    expected = _expected_poles(spec)
+    target = np.real(np.poly(expected))
+    for i, b in enumerate(B):
+        np.testing.assert_allclose([b, kd[i], kp[i], ki[i]], b * target, rtol=1e-12)
+        _assert_same_roots([b, kd[i], kp[i], ki[i]], expected, spec.omega_n)
+    assert np.all(kp > 0) and np.all(ki > 0) and np.all(kd > 0)
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=_spec_id)
+def test_pi_cascade_gains_equal_the_pid(spec):
+    kp, kv, ki = G.pi_cascade(spec, B)
+    assert np.all(kp > 0) and np.all(kv > 0) and np.all(ki > 0)
+    np.testing.assert_allclose(kp, kp[0])  # the position gain (1/s) is the same on every joint
+    # Equivalent PID (k_ff = 1): K_D' = K_V, K_P' = K_V K_P + K_I, K_I' = K_I K_P.
+    kd_eq, kp_eq, ki_eq = kv, kv * kp + ki, ki * kp
+    expected = _expected_poles(spec)
+    pid_kp, pid_ki, pid_kd = G.pid(spec, B)
+    np.testing.assert_allclose(kp_eq, pid_kp, rtol=1e-12)
+    np.testing.assert_allclose(ki_eq, pid_ki, rtol=1e-12)
+    np.testing.assert_allclose(kd_eq, pid_kd, rtol=1e-12)
+    for i, b in enumerate(B):
+        _assert_same_roots([b, kd_eq[i], kp_eq[i], ki_eq[i]], expected, spec.omega_n)
+
+
+def test_integral_pole_ratio_and_specs():
+    assert G.integral_pole_ratio(G.Spec(10.0, 1.0)) == pytest.approx(0.25)
+    assert G.robot_spec("panda") == G.ROBOT_SPECS["panda"]
+    assert G.robot_spec("some_urdf") == G.FALLBACK_SPEC
+    assert G.robot_spec("panda", omega_n=30.0) == G.Spec(30.0, G.ROBOT_SPECS["panda"].zeta)
+    for bad in (dict(omega_n=0.0), dict(zeta=-1.0)):
+        with pytest.raises(ValueError):
+            G.Spec(**{"omega_n": 10.0, "zeta": 1.0, **bad})
+
+
+# -- controllers on the model (no closed loop) ----------------------------------------------------------
+@pytest.fixture(scope="module")
+def plant():
+    world = World()
+    p = make_plant(world, "panda")
+    yield p
+    world.close()
+
+
+@pytest.fixture(scope="module")
+def payload_plant():
+    world = World()
+    p = make_plant(world, "panda", payload_mass=2.0)
+    yield p
+    world.close()
+
+
+def _sample_state(model, seed=0):
+    rng = np.random.default_rng(seed)
+    q = model.home + rng.uniform(-0.3, 0.3, model.nq)
+    return q, rng.uniform(-0.5, 0.5, model.nq), rng.uniform(-1.0, 1.0, model.nq)
+
+
+def test_controllers_use_robot_spec(plant):
+    model = plant.model
+    spec = G.ROBOT_SPECS["panda"]
+    b = np.diag(model.inertia_matrix(model.home))
+    pid = baselines.make("pid", model, DT)
+    for got, want in zip((pid.kp, pid.ki, pid.kd), G.pid(spec, b)):
+        np.testing.assert_allclose(got, want, rtol=1e-12)
+    ct = baselines.make("computed_torque", model, DT, omega_n=30.0)
+    np.testing.assert_allclose(ct.kp, 900.0)
+    np.testing.assert_allclose(ct.kd, 60.0)
+    pdg = baselines.make("pd_gravity", model, DT, kp=5.0)
+    np.testing.assert_allclose(pdg.kp, 5.0)
+    np.testing.assert_allclose(pdg.kd, 2 * spec.zeta * spec.omega_n * b)
+
+
+def test_robust_lyapunov_and_boundary_layer(plant):
+    model, n = plant.model, plant.model.nq
+    for kwargs in ({}, {"layer_gain_dt": 0.5, "sliding_slope": 8.0}, {"rho": 3.0, "omega_n": 20.0}):
+        ctrl = baselines.make("robust", model, DT, **kwargs)
+        assert isinstance(ctrl, RobustInverseDynamics)
+        h = np.block([[np.zeros((n, n)), np.eye(n)], [-np.diag(ctrl.kp), -np.diag(ctrl.kd)]])
+        residual = h.T @ ctrl.Q + ctrl.Q @ h + ctrl.P
+        assert np.abs(residual).max() <= 1e-10 * np.abs(ctrl.P).max()
+        assert np.linalg.eigvalsh(ctrl.P).min() > 0
+        assert np.linalg.eigvalsh(0.5 * (ctrl.Q + ctrl.Q.T)).min() > 0
+        np.testing.assert_allclose(ctrl.DtQ, ctrl.Q[n:, :])
+        # z ∝ q̃̇ + λ q̃: q12 / q22 = λ.
+        lam = kwargs.get("sliding_slope", ctrl.spec.omega_n)
+        np.testing.assert_allclose(np.diag(ctrl.DtQ[:, :n]) / np.diag(ctrl.DtQ[:, n:]), lam, rtol=1e-9)
+        assert ctrl.rho > 0 and ctrl.eps > 0
+        # Inside the boundary layer the extra term is linear: its gain on q̃̇ times dt is layer_gain_dt.
+        q, qd, qdd = _sample_state(model)
+        delta = 1e-3 * ctrl.eps / np.abs(ctrl.DtQ).max()
+        for j in (0, n - 1):
+            ed = np.zeros(n)
+            ed[j] = delta
+            state = JointState(q, qd - ed, 0.0)
+            y = ctrl.outer_loop(state, JointReference(q, qd, qdd))
+            w = y - qdd - ctrl.kd * ed
+            z = ctrl.DtQ @ np.concatenate([np.zeros(n), ed])
+            assert np.linalg.norm(z) < ctrl.eps
+            gain = w[j] / delta
+            assert gain * DT == pytest.approx(kwargs.get("layer_gain_dt", 0.2), rel=1e-9)
+            np.testing.assert_allclose(np.delete(w, j), 0.0, atol=1e-15)
+        # Outside the layer ‖w‖ = ρ.
+        e = np.full(n, 0.1)
+        w = ctrl.outer_loop(JointState(q - e, qd, 0.0), JointReference(q, qd, qdd)) - qdd - ctrl.kp * e
+        assert np.linalg.norm(w) == pytest.approx(ctrl.rho, rel=1e-12)
+
+
+def test_robust_rejects_bad_layer(plant):
+    for kwargs in ({"layer_gain_dt": 0.0}, {"layer_gain_dt": 2.0}, {"sliding_slope": 0.0}, {"sliding_slope": 1e3}):
+        with pytest.raises(ValueError):
+            baselines.make("robust", plant.model, DT, **kwargs)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_adaptive_true_parameters_zero_error_is_inverse_dynamics(plant, payload_plant, seed):
+    for p in (plant, payload_plant):
+        ctrl = baselines.make("adaptive", plant.model, DT)
+        assert isinstance(ctrl, AdaptiveInverseDynamics)
+        true = p.plant_model.parameters()
+        assert true.shape == ctrl.pi_hat.shape
+        ctrl.pi_hat = true.copy()
+        q, qd, qdd = _sample_state(p.plant_model, seed)
+        tau = ctrl(JointState(q, qd, 0.0), JointReference(q, qd, qdd))
+        np.testing.assert_allclose(tau, p.plant_model.inverse_dynamics(q, qd, qdd), rtol=1e-9, atol=1e-9)
+        np.testing.assert_array_equal(ctrl.pi_hat, true)  # σ = 0: no adaptation
+
+
+def test_adaptive_nominal_estimate_is_model(plant):
+    ctrl = baselines.make("adaptive", plant.model, DT)
+    np.testing.assert_array_equal(ctrl.pi_hat, plant.model.parameters())
+    q, qd, qdd = _sample_state(plant.model, 3)
+    ct = baselines.make("computed_torque", plant.model, DT)
+    np.testing.assert_allclose(ctrl(JointState(q, qd, 0.0), JointReference(q, qd, qdd)),
+                               ct(JointState(q, qd, 0.0), JointReference(q, qd, qdd)), rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", list(JOINT_CONTROLLERS))
+def test_unknown_gain_key_names_valid_keys(plant, name):
+    cls = load_entry_point(JOINT_CONTROLLERS[name])
+    with pytest.raises(ValueError) as exc:
+        baselines.make(name, plant.model, DT, not_a_gain=1.0)
+    message = str(exc.value)
+    assert "not_a_gain" in message
+    for field in dataclasses.fields(cls.Gains):
+        assert field.name in message
+
+
+@pytest.mark.parametrize("name", list(JOINT_CONTROLLERS))
+def test_every_controller_builds_and_is_finite(plant, name):
+    ctrl = baselines.make(name, plant.model, DT)
+    q, qd, qdd = _sample_state(plant.model, 4)
+    tau = ctrl(JointState(q - 0.01, qd, 0.0), JointReference(q, qd, qdd))
+    assert tau.shape == (plant.model.nq,) and np.all(np.isfinite(tau))
+    residual = np.arange(plant.model.nq, dtype=float)
+    ctrl.reset()
+    np.testing.assert_allclose(ctrl(JointState(q - 0.01, qd, 0.0), JointReference(q, qd, qdd), residual), tau + residual, rtol=1e-12, atol=1e-12)
+
+
+def test_bad_gains(plant):
+    with pytest.raises(ValueError):
+        baselines.make("pid", plant.model, DT, kp=[np.nan] * 7)
+    with pytest.raises(ValueError):
+        baselines.make("pid", plant.model, 0.0)
+    with pytest.raises(ValueError):
+        baselines.make("adaptive", plant.model, DT, zeta=0.5)
+
+
+@pytest.mark.parametrize("name", ["pid", "pi_cascade", "adaptive"])
+def test_reset_clears_internal_state(plant, name):
+    model = plant.model
+    ctrl = baselines.make(name, model, DT)
+    fresh = baselines.make(name, model, DT)
+    q, qd, qdd = _sample_state(model, 5)
+    state, ref = JointState(q - 0.05, qd + 0.1, 0.0), JointReference(q, qd, qdd)
+    first = ctrl(state, ref)
+    for _ in range(50):
+        ctrl(state, ref)
+    assert not np.allclose(ctrl(state, ref), first)
+    if isinstance(ctrl, (PID, PICascade)):
+        assert np.abs(ctrl.integral).max() > 0
+    ctrl.reset()
+    if isinstance(ctrl, (PID, PICascade)):
+        np.testing.assert_array_equal(ctrl.integral, 0.0)
+    else:
+        np.testing.assert_array_equal(ctrl.pi_hat, ctrl.pi0)
+    np.testing.assert_array_equal(ctrl(state, ref), fresh(state, ref))
+
+
+# -- closed loop in PyBullet ----------------------------------------------------------------------------
+def episode_errors(controller, robot="panda", seed=0, steps=None, **kwargs):
+    """(tracking errors (steps × n), times, unstable) of a zero-action episode."""
+    env = gym.make(ENV_ID, robot=robot, controller=controller, **kwargs)
+    try:
+        env.reset(seed=seed)
+        errors, times, unstable = [], [], False
+        n = env.action_space.shape[0]
+        for _ in range(steps or env.unwrapped.episode_steps):
+            _, _, _, truncated, info = env.step(np.zeros(n))
+            errors.append(info["tracking_error"])
+            times.append(info["time"])
+            unstable = unstable or info["unstable"]
+            if truncated:
+                break
+        return np.array(errors), np.array(times), unstable
+    finally:
+        env.close()
+
+
+def rms(errors):
+    return float(np.sqrt(np.mean(np.square(errors))))
+
+
+def test_closed_loop_smoke_every_controller_tracks():
+    """Short and unmarked: 1 s of every baseline on the Panda stays stable and tracks."""
+    for name in JOINT_CONTROLLERS:
+        errors, _, unstable = episode_errors(name, seed=0, steps=50)
+        assert not unstable and np.all(np.isfinite(errors))
+        assert rms(errors) <= 0.05, (name, rms(errors))
+    ct, _, _ = episode_errors("computed_torque", seed=0, steps=50)
+    pdg, _, _ = episode_errors("pd_gravity", seed=0, steps=50)
+    assert rms(ct) <= 1e-4 and rms(pdg) >= 50 * rms(ct), (rms(ct), rms(pdg))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_nominal_computed_torque_vs_pd_gravity(seed):
+    ct, _, ct_unstable = episode_errors("computed_torque", seed=seed)
+    pdg, _, pdg_unstable = episode_errors("pd_gravity", seed=seed)
+    assert len(ct) == 500 and len(pdg) == 500 and not ct_unstable and not pdg_unstable
+    assert rms(ct) <= 1e-4, f"computed_torque RMS {rms(ct):.3g} rad"
+    assert rms(pdg) >= 50 * rms(ct), f"pd_gravity RMS {rms(pdg):.3g} vs computed_torque {rms(ct):.3g} (ratio {rms(pdg) / rms(ct):.1f})"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_payload_adaptive_and_robust_beat_computed_torque(seed):
+    window = 250  # the last 5 s of 10 s at 50 Hz
+    results = {}
+    for name in ("computed_torque", "adaptive", "robust"):
+        errors, _, unstable = episode_errors(name, seed=seed, payload_mass=2.0)
+        assert len(errors) == 500 and not unstable, name
+        results[name] = rms(errors[-window:])
+    ct = results["computed_torque"]
+    assert results["adaptive"] <= ct / 5, f"adaptive {results['adaptive']:.3g} vs computed_torque {ct:.3g}"
+    assert results["robust"] <= ct / 3, f"robust {results['robust']:.3g} vs computed_torque {ct:.3g}"
+
+
+@pytest.mark.slow
+def test_pid_and_cascade_place_the_same_poles_in_closed_loop():
+    pid, _, _ = episode_errors("pid", seed=0)
+    cascade, _, _ = episode_errors("pi_cascade", seed=0)
+    assert rms(cascade) == pytest.approx(rms(pid), rel=0.05)
+
+
+@pytest.mark.parametrize("robot", ROBOT_NAMES)
+def test_pd_gravity_regulation(robot):
+    offset = 0.2
+    env = gym.make(ENV_ID, robot=robot, controller="pd_gravity", trajectory_kwargs={"amplitude": 0.0}, episode_seconds=4.0)
+    try:
+        u = env.unwrapped
+        env.reset(seed=0)
+        # amplitude 0: a constant reference (the set-point).
+        np.testing.assert_array_equal(u._ref_q, np.broadcast_to(u._ref_q[0], u._ref_q.shape))
+        np.testing.assert_array_equal(u._ref_qd, 0.0)
+        np.testing.assert_array_equal(u._ref_qdd, 0.0)
+        q0 = u._ref_q[0] - offset
+        lim = u.robot.limits
+        assert np.all(q0 > lim.lower) and np.all(q0 < lim.upper)
+        u.robot.set_state(q0, np.zeros(u.n))
+        max_error, times = [], []
+        for _ in range(u.episode_steps):
+            _, _, _, truncated, info = env.step(np.zeros(u.n))
+            assert not info["unstable"]
+            max_error.append(np.abs(info["tracking_error"]).max())
+            times.append(info["time"])
+            if truncated:
+                break
+    finally:
+        env.close()
+    max_error, times = np.array(max_error), np.array(times)
+    assert max_error[0] > 0.1  # it did start away from the set-point
+    late = times >= 3.0 - 1e-9
+    assert late.any() and max_error[late].max() <= 1e-3, f"{robot}: max |error| after 3 s = {max_error[late].max():.3g} rad"
