@@ -1,0 +1,87 @@
+"""The command line: lazy dispatch, evaluate and bench outputs, README and CI kept in step with the code."""
+
+from __future__ import annotations
+
+import inspect
+import json
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_evaluate_writes_outputs_and_never_loads_torch(tmp_path):
+    code = (
+        "import sys; from robot_envs.cli import main; "
+        f"main(['evaluate', '--controllers', 'computed_torque,pd_gravity', '--robots', 'panda', '--cases', 'nominal,regulation', "
+        f"'--seeds', '0,1', '--episode-seconds', '0.5', '--workers', '1', '--out', {str(tmp_path)!r}]); "
+        "assert 'torch' not in sys.modules, 'evaluate imported torch'; "
+        "assert 'stable_baselines3' not in sys.modules"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "computed_torque" in out.stdout and "RMS err" in out.stdout
+    rows = json.load(open(tmp_path / "results.json"))["rows"]
+    assert {(r["controller"], r["case"]) for r in rows} == {(c, k) for c in ("computed_torque", "pd_gravity") for k in ("nominal", "regulation")}
+    for r in rows:
+        assert r["episodes"] == 2 and r["unstable"] == 0
+        assert 0 < r["rms_error"] < 0.1
+    ct = next(r for r in rows if r["controller"] == "computed_torque" and r["case"] == "nominal")
+    pdg = next(r for r in rows if r["controller"] == "pd_gravity" and r["case"] == "nominal")
+    assert pdg["rms_error"] > 10 * ct["rms_error"]
+    for name in ("results.csv", "episodes.csv", "error_vs_time.png"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+def test_evaluate_rejects_unknown_names():
+    from robot_envs.evaluation import EvalConfig, evaluate
+
+    with pytest.raises(ValueError, match="computed_torque"):
+        evaluate(EvalConfig(controllers=("computed_torq",), workers=1), echo=lambda *_: None)
+    with pytest.raises(ValueError, match="nominal"):
+        evaluate(EvalConfig(cases=("nominl",), workers=1), echo=lambda *_: None)
+
+
+def test_bench_reports_ratios(tmp_path):
+    from robot_envs.benchmark import BenchConfig, bench
+
+    result = bench(BenchConfig(steps=20, repeats=1, peer=False, out_dir=str(tmp_path)), echo=lambda *_: None)
+    assert result["physics_steps_per_env_step"] == 20
+    assert result["env_steps_per_s"] > 0 and result["ratio_env_to_bare"] > 1.0
+    assert json.load(open(tmp_path / "bench.json"))["ratio_env_to_bare"] == result["ratio_env_to_bare"]
+
+
+def test_gains_command_prints_every_controller(capsys):
+    from robot_envs.cli import main
+    from robot_envs.control import JOINT_CONTROLLERS
+
+    main(["gains", "--robots", "panda"])
+    out = capsys.readouterr().out
+    for name in JOINT_CONTROLLERS:
+        assert f"- {name}:" in out
+
+
+def test_readme_documents_every_env_kwarg_and_the_docstring_too():
+    from robot_envs.envs.joint_tracking import JointTrackingEnv
+
+    readme = open(os.path.join(ROOT, "README.md")).read()
+    doc = JointTrackingEnv.__doc__
+    for name in inspect.signature(JointTrackingEnv.__init__).parameters:
+        if name == "self":
+            continue
+        assert f"`{name}`" in readme, f"README's JointTracking kwarg table misses {name}"
+        assert re.search(rf"\b{name}\b", doc), f"JointTrackingEnv docstring misses {name}"
+
+
+def test_ci_runs_the_readme_test_command():
+    script = open(os.path.join(ROOT, ".ci", "run")).read()
+    extract = re.search(r"command_after\(\) \{ (.*); \}", script).group(1)
+    out = subprocess.run(["bash", "-c", f"cd {ROOT!r} && command_after() {{ {extract}; }}; command_after test"], capture_output=True, text=True)
+    command = out.stdout.strip()
+    assert command.startswith("python3 -m venv .venv") and "torch==2.13.0" in command and "pytest" in command
+    readme = open(os.path.join(ROOT, "README.md")).read()
+    assert command in readme
