@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 
 TRAJECTORIES = ("multisine", "quintic")
+#: The multisine is shaped (swing, speed) over at least this long (s).
+DESIGN_HORIZON = 10.0
 
 
 @dataclass(frozen=True)
@@ -20,7 +22,8 @@ class TrajectoryConfig:
     centre_spread: the centre is q₀ + U(±centre_spread) (rad); margin: kept from the joint limits (rad);
     min_frequency/max_frequency: multisine component frequencies (Hz); components: sines per joint;
     segment_seconds: time between quintic via-points (s); min_peak_speed: the time axis is compressed until
-    every joint whose amplitude allows it reaches this peak speed (rad/s)."""
+    every joint whose amplitude allows it reaches this peak speed (rad/s), but no joint's peak speed beyond
+    max_speed_fraction of its velocity limit. The multisine's realised swing is exactly ±amplitude."""
 
     amplitude: float = 0.45
     centre_spread: float = 0.15
@@ -30,6 +33,7 @@ class TrajectoryConfig:
     components: int = 3
     segment_seconds: float = 1.5
     min_peak_speed: float = 0.6
+    max_speed_fraction: float = 0.8
 
 
 class Trajectory:
@@ -102,9 +106,37 @@ def _centre_and_amplitude(rng, home, lower, upper, cfg: TrajectoryConfig):
     return centre, amplitude
 
 
+def _shape_multisine(traj: MultiSine, amplitude: np.ndarray, horizon: float, config: TrajectoryConfig, velocity_limit) -> MultiSine:
+    """Make the realised swing over the horizon exactly ±amplitude about the centre (the sum of the sine
+    amplitudes only bounds it), and compress time until each joint whose amplitude allows it reaches
+    min_peak_speed, never beyond max_speed_fraction of its velocity limit."""
+    t = np.linspace(0.0, horizon, int(horizon * 200) + 1)
+    centre0 = traj.centre
+    for _ in range(3):
+        dev = traj.sample(t)[0] - traj.centre
+        hi, lo = dev.max(axis=0), dev.min(axis=0)
+        half = 0.5 * (hi - lo)
+        gain = np.where(half > 0, amplitude / np.maximum(half, 1e-12), 0.0)
+        amplitudes = traj.amplitudes * gain[:, None]
+        centre = centre0 - gain * 0.5 * (hi + lo)
+        traj = MultiSine(centre, amplitudes, traj.omegas, traj.phases)
+        peak = np.abs(traj.sample(t)[1]).max(axis=0)
+        need = np.where(amplitude > 0.2, config.min_peak_speed / np.maximum(peak, 1e-9), 1.0)
+        scale = np.clip(need, 1.0, 3.0)
+        if velocity_limit is not None:
+            scale = np.minimum(scale, config.max_speed_fraction * np.asarray(velocity_limit, float) / np.maximum(peak, 1e-9))
+        if np.allclose(scale, 1.0, rtol=1e-3):
+            break
+        traj = MultiSine(traj.centre, traj.amplitudes, traj.omegas * scale[:, None], traj.phases)
+    return traj
+
+
 def make_trajectory(kind: str, rng: np.random.Generator, home, lower, upper, duration: float,
-                    config: TrajectoryConfig = TrajectoryConfig()) -> Trajectory:
-    """A random reference of the given kind ("multisine" or "quintic") inside the joint limits."""
+                    config: TrajectoryConfig = TrajectoryConfig(), velocity_limit=None) -> Trajectory:
+    """A random reference of the given kind ("multisine" or "quintic") inside the joint limits.
+
+    The multisine is shaped over max(duration, 10 s), so an episode of up to 10 s with a given seed sees the
+    same reference whatever its length."""
     home, lower, upper = (np.asarray(x, float) for x in (home, lower, upper))
     centre, amplitude = _centre_and_amplitude(rng, home, lower, upper, config)
     n = len(home)
@@ -114,13 +146,7 @@ def make_trajectory(kind: str, rng: np.random.Generator, home, lower, upper, dur
         amplitudes = amplitude[:, None] * weights / weights.sum(axis=1, keepdims=True)
         omegas = 2 * np.pi * rng.uniform(config.min_frequency, config.max_frequency, size=(n, k))
         phases = rng.uniform(0, 2 * np.pi, size=(n, k))
-        traj = MultiSine(centre, amplitudes, omegas, phases)
-        # Compress time until each joint reaches the peak speed its amplitude allows (bounded at 3×).
-        t = np.linspace(0.0, duration, max(int(duration * 200), 2))
-        peak = np.abs(traj.sample(t)[1]).max(axis=0)
-        need = np.where(amplitude > 0.2, config.min_peak_speed / np.maximum(peak, 1e-9), 1.0)
-        scale = np.clip(need, 1.0, 3.0)[:, None]
-        return MultiSine(centre, amplitudes, omegas * scale, phases)
+        return _shape_multisine(MultiSine(centre, amplitudes, omegas, phases), amplitude, max(duration, DESIGN_HORIZON), config, velocity_limit)
     if kind == "quintic":
         m = int(duration // config.segment_seconds) + 2
         points = centre + amplitude * rng.uniform(-1, 1, size=(m, n))

@@ -15,7 +15,7 @@ from robot_envs.trajectories import TRAJECTORIES, TrajectoryConfig, make_traject
 
 OBS_BLOCKS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref", "error")
 #: Joint speed beyond this multiple of the URDF velocity limit counts as divergence.
-DIVERGENCE_SPEED_FACTOR = 5.0
+DIVERGENCE_SPEED_FACTOR = 20.0
 
 
 class JointTrackingEnv(gym.Env):
@@ -51,13 +51,14 @@ class JointTrackingEnv(gym.Env):
     ## Starting State
     On the reference: q(0) = q̄(0), q̇(0) = q̄̇(0); `reset(options={"initial_error": e})` starts at
     q(0) = q̄(0) − e instead (rad, scalar or n-vector; for regulation tests). The reference is drawn from the env's `np_random`:
-    `multisine` (3 sines per joint, 0.1–0.4 Hz, time-compressed so peak speeds reach ≥ 0.6 rad/s; peak
-    deviation 0.45 rad around q₀ + U(±0.15) where the limits allow) or `quintic` (random via-points every
+    `multisine` (3 sines per joint, 0.1–0.4 Hz, time-compressed so peak speeds reach ≥ 0.6 rad/s and stay
+    ≤ 0.8× the velocity limits; swing exactly ±0.45 rad over 10 s around q₀ + U(±0.15) where the limits allow) or `quintic` (random via-points every
     1.5 s, quintic blends). Same seed, same episode.
 
     ## Episode End
     Truncation after `episode_seconds`; truncation with `info["unstable"] = True` when the state becomes
-    non-finite or a joint speed exceeds 5× its URDF limit (the observation then stays finite). Never
+    non-finite or a joint speed exceeds 20× its URDF limit (a full-effort torque spins the
+    Panda's wrist to 15× its limit in one 20 ms step: physics, not divergence) (the observation then stays finite). Never
     terminated.
 
     ## Info
@@ -174,7 +175,8 @@ class JointTrackingEnv(gym.Env):
         super().reset(seed=seed)
         duration = self.episode_steps * self.control_dt
         lim = self.robot.limits
-        self.trajectory = make_trajectory(self.trajectory_kind, self.np_random, self.model.home, lim.lower, lim.upper, duration, self.trajectory_config)
+        self.trajectory = make_trajectory(self.trajectory_kind, self.np_random, self.model.home, lim.lower, lim.upper, duration,
+                                          self.trajectory_config, velocity_limit=lim.velocity)
         grid = np.arange(self.episode_steps * self.frame_skip + 1) * self.physics_dt
         self._ref_q, self._ref_qd, self._ref_qdd = self.trajectory.sample(grid)
         self.world.restore_state(self._initial_state)
@@ -209,8 +211,11 @@ class JointTrackingEnv(gym.Env):
         if not np.all(np.isfinite(action)):
             raise ValueError(f"action must be finite, got {action}")
         action = np.clip(action, -1.0, 1.0)
-        scale = self.residual_scale if self.controller is not None else 1.0
-        command = action * scale * self.effort
+        if self.controller is None:
+            command = action * self.effort
+        else:
+            # A zero residual is passed as None: τ + 0 would be the same τ, one array operation later.
+            command = action * (self.residual_scale * self.effort) if action.any() else None
         ctrl, robot, world = self.controller, self.robot, self.world
         noisy_meas = self.encoder_noise_std > 0 or self.velocity_noise_std > 0
         plant_side = self.torque_noise_std > 0 or np.any(self.viscous > 0)
@@ -251,7 +256,7 @@ class JointTrackingEnv(gym.Env):
         unstable = unstable or not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.abs(qd) <= self._vel_bound))
         error = rq[end] - q
         if unstable:
-            obs = self._last_obs
+            obs = self._last_obs.copy()
             reward = -self.error_weight * 10.0
             error = np.where(np.isfinite(error), error, np.inf)
         else:

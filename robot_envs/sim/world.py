@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,6 +31,9 @@ class World:
         self.config = config
         self.dt = config.dt
         self.render_mode = render_mode
+        if render_mode == "human" and os.name == "posix" and sys.platform != "darwin" and not os.environ.get("DISPLAY"):
+            # PyBullet's GUI would exit the whole process on "cannot connect to X server".
+            raise RuntimeError("render_mode='human' needs a display (DISPLAY is not set); use render_mode='rgb_array'")
         self.client = pb.connect(pb.GUI if render_mode == "human" else pb.DIRECT)
         if self.client < 0:
             raise RuntimeError("could not start a PyBullet client (only one GUI client is allowed per process)")
