@@ -53,6 +53,7 @@ class _JointController:
         #: b = diag B(q₀), the inertia each joint sees at the nominal posture (kg·m²).
         self.b = np.diag(model.inertia_matrix(model.home)).copy()
         self._pin = (model.pin_model, model.data)
+        self._model, self._data, self._rnea = model.pin_model, model.data, pin.rnea
         self.setup()
         self.reset()
 
@@ -188,11 +189,16 @@ class ComputedTorque(_JointController):
         self.kd = _vector(g.kd, self.n, "kd") if g.kd is not None else kd
 
     def outer_loop(self, state, ref) -> np.ndarray:
+        """y = q̄̈ + K_D q̃̇ + K_P q̃ (resolved acceleration)."""
         return ref.qdd + self.kd * (ref.qd - state.qd) + self.kp * (ref.q - state.q)
 
     def torque(self, state, ref):
-        model, data = self._pin
-        return pin.rnea(model, data, state.q, state.qd, self.outer_loop(state, ref))
+        return self._rnea(self._model, self._data, state.q, state.qd, self.outer_loop(state, ref))
+
+    def __call__(self, state, reference, residual=None):
+        # The hot path of every env step: one call deep, B(q)y + n(q, q̇) by a single RNEA.
+        tau = self._rnea(self._model, self._data, state.q, state.qd, self.outer_loop(state, reference))
+        return tau if residual is None else tau + residual
 
 
 @dataclass(frozen=True)

@@ -1,13 +1,14 @@
 """`robot-envs bench`: env speed as ratios measured in one run.
 
 1. The env (default JointTracking-v0 + computed_torque, 20 physics steps per env step) runs N steps with
-   zero actions, recording every torque it sends to PyBullet.
+   zero actions; every torque it sent to PyBullet is read back from `step_torques` after each step.
 2. Bare physics: the same world (same URDF, velocity motors disabled, damping zeroed, same start state)
    replays those torques with one setJointMotorControlArray + stepSimulation per physics step.
 3. Where panda-gym is installed, PandaReach-v3 (20 physics steps per env step, no model-based control)
    runs N steps with random actions, as the nearest peer.
 Reported: env steps/s, µs per physics step, ratio env / bare, ratio ours / panda-gym (steps/s).
-Each measurement is the best of `repeats` (the machines are noisy; the minimum is the least disturbed).
+Each measurement is the best of `repeats`, taken in turns (the machines are noisy; the minimum is the least
+disturbed, and taking turns exposes all three to the same load).
 """
 
 from __future__ import annotations
@@ -25,61 +26,64 @@ class BenchConfig:
     env_id: str = "robot_envs/JointTracking-v0"
     robot: str = "panda"
     controller: str | None = "computed_torque"
-    steps: int = 500
-    repeats: int = 3
+    steps: int = 250
+    repeats: int = 10
     control_dt: float = 0.02
     peer: bool = True
     out_dir: str = "runs/bench"
 
 
-def _time_env(config: BenchConfig):
+def _make_env(config: BenchConfig):
     import gymnasium as gym
 
     import robot_envs  # noqa: F401
 
-    env = gym.make(config.env_id, robot=config.robot, controller=config.controller, control_dt=config.control_dt,
-                   episode_seconds=config.steps * config.control_dt, disable_env_checker=True)
+    return gym.make(config.env_id, robot=config.robot, controller=config.controller, control_dt=config.control_dt,
+                    episode_seconds=config.steps * config.control_dt, disable_env_checker=True)
+
+
+def _time_env(env, steps: int):
+    """Seconds for `steps` zero-action env steps, and (start q, start q̇, every torque sent)."""
     base = env.unwrapped
     zero = np.zeros(env.action_space.shape, dtype=np.float32)
-    best, log = np.inf, None
-    for _ in range(config.repeats):
-        env.reset(seed=0)
-        start_q, start_qd = base.robot.state()
-        base.torque_log = []
-        t0 = time.perf_counter()
-        for _ in range(config.steps):
-            env.step(zero)
-        elapsed = time.perf_counter() - t0
-        if elapsed < best:
-            best, log = elapsed, (start_q, start_qd, np.array(base.torque_log))
-        base.torque_log = None
-    env.close()
-    return best, log, base.frame_skip
+    env.reset(seed=0)
+    start_q, start_qd = base.robot.state()
+    torques = []
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        env.step(zero)
+        torques.append(base.step_torques)
+    elapsed = time.perf_counter() - t0
+    return elapsed, (start_q, start_qd, np.concatenate(torques))
 
 
-def _time_bare(config: BenchConfig, start_q, start_qd, torques) -> float:
-    import pybullet as pb
+class _BareReplay:
+    """The same world with nothing but PyBullet: one setJointMotorControlArray + stepSimulation per step."""
 
-    from robot_envs.envs.plant import make_plant
-    from robot_envs.sim import World, WorldConfig
+    def __init__(self, config: BenchConfig):
+        from robot_envs.envs.plant import make_plant
+        from robot_envs.sim import World, WorldConfig
 
-    world = World(WorldConfig())
-    robot = make_plant(world, config.robot).robot
-    cid, body, joints = world.client, robot.body, robot.joint_indices
-    rows = [list(map(float, tau)) for tau in torques]
-    best = np.inf
-    for _ in range(config.repeats):
-        robot.set_state(start_q, start_qd)
+        self.world = World(WorldConfig())
+        self.robot = make_plant(self.world, config.robot).robot
+
+    def time(self, start_q, start_qd, torques) -> float:
+        import pybullet as pb
+
+        cid, body, joints = self.world.client, self.robot.body, self.robot.joint_indices
+        rows = [list(map(float, tau)) for tau in torques]
+        self.robot.set_state(start_q, start_qd)
         t0 = time.perf_counter()
         for tau in rows:
             pb.setJointMotorControlArray(body, joints, pb.TORQUE_CONTROL, forces=tau, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
-        best = min(best, time.perf_counter() - t0)
-    world.close()
-    return best
+        return time.perf_counter() - t0
+
+    def close(self):
+        self.world.close()
 
 
-def _time_panda_gym(config: BenchConfig) -> float | None:
+def _make_peer():
     try:
         import gymnasium as gym
         import panda_gym  # noqa: F401
@@ -87,24 +91,39 @@ def _time_panda_gym(config: BenchConfig) -> float | None:
         return None
     env = gym.make("PandaReach-v3")
     env.action_space.seed(0)
-    best = np.inf
-    for _ in range(config.repeats):
-        env.reset(seed=0)
-        actions = [env.action_space.sample() for _ in range(config.steps)]
-        t0 = time.perf_counter()
-        for a in actions:
-            _, _, terminated, truncated, _ = env.step(a)
-            if terminated or truncated:
-                env.reset()
-        best = min(best, time.perf_counter() - t0)
-    env.close()
-    return best
+    return env
+
+
+def _time_peer(env, steps: int) -> float:
+    env.reset(seed=0)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    return time.perf_counter() - t0
 
 
 def bench(config: BenchConfig = BenchConfig(), echo=print) -> dict:
-    env_time, (q0, qd0, torques), frame_skip = _time_env(config)
-    bare_time = _time_bare(config, q0, qd0, torques)
-    peer_time = _time_panda_gym(config) if config.peer else None
+    env = _make_env(config)
+    bare = _BareReplay(config)
+    peer = _make_peer() if config.peer else None
+    env_time = bare_time = peer_time = np.inf
+    # Interleaved repeats: each contender sees the same machine weather; the best of each is kept.
+    for _ in range(config.repeats):
+        elapsed, (q0, qd0, torques) = _time_env(env, config.steps)
+        env_time = min(env_time, elapsed)
+        bare_time = min(bare_time, bare.time(q0, qd0, torques))
+        if peer is not None:
+            peer_time = min(peer_time, _time_peer(peer, config.steps))
+    frame_skip = env.unwrapped.frame_skip
+    env.close()
+    bare.close()
+    if peer is not None:
+        peer.close()
+    else:
+        peer_time = None
     physics_steps = len(torques)
     result = {
         "config": asdict(config),

@@ -167,8 +167,6 @@ class JointTrackingEnv(gym.Env):
         self.trajectory = None
         self._step_count = 0
         self._unstable = False
-        #: Set to a list to record every torque sent to PyBullet (for `robot-envs bench`'s replay).
-        self.torque_log: list | None = None
 
     # -- gym API ---------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -216,34 +214,33 @@ class JointTrackingEnv(gym.Env):
         else:
             # A zero residual is passed as None: τ + 0 would be the same τ, one array operation later.
             command = action * (self.residual_scale * self.effort) if action.any() else None
-        ctrl, robot, world = self.controller, self.robot, self.world
-        noisy_meas = self.encoder_noise_std > 0 or self.velocity_noise_std > 0
-        plant_side = self.torque_noise_std > 0 or np.any(self.viscous > 0)
-        rng = self.np_random
+        ctrl, n, dt = self.controller, self.n, self.physics_dt
+        state, apply, physics_step = self.robot.state, self.robot.apply_torque, self.world.step
         k0 = self._step_count * self.frame_skip
         applied_log = self._applied
         rq, rqd, rqdd = self._ref_q, self._ref_qd, self._ref_qdd
-        log = self.torque_log
-        for i, k in enumerate(range(k0, k0 + self.frame_skip)):
-            q, qd = robot.state()
-            if ctrl is None:
-                tau = command
-            else:
-                if noisy_meas:
-                    q = q + self.encoder_noise_std * rng.standard_normal(self.n)
-                    qd_m = qd + self.velocity_noise_std * rng.standard_normal(self.n)
+        noisy = self.encoder_noise_std > 0 or self.velocity_noise_std > 0 or self.torque_noise_std > 0 or np.any(self.viscous > 0)
+        if ctrl is not None and not noisy:
+            # The common case, kept free of per-step branches: it is most of an env step's time.
+            for i, k in enumerate(range(k0, k0 + self.frame_skip), 1):
+                q, qd = state()
+                applied_log[i] = apply(ctrl(JointState(q, qd, k * dt), JointReference(rq[k], rqd[k], rqdd[k]), command))
+                physics_step()
+        else:
+            rng = self.np_random
+            for i, k in enumerate(range(k0, k0 + self.frame_skip), 1):
+                q, qd = state()
+                if ctrl is None:
+                    tau = command
                 else:
-                    qd_m = qd
-                tau = ctrl(JointState(q, qd_m, k * self.physics_dt), JointReference(rq[k], rqd[k], rqdd[k]), command)
-            disturbance = None
-            if plant_side:
+                    q_m = q + self.encoder_noise_std * rng.standard_normal(n) if self.encoder_noise_std > 0 else q
+                    qd_m = qd + self.velocity_noise_std * rng.standard_normal(n) if self.velocity_noise_std > 0 else qd
+                    tau = ctrl(JointState(q_m, qd_m, k * dt), JointReference(rq[k], rqd[k], rqdd[k]), command)
                 disturbance = -self.viscous * qd
                 if self.torque_noise_std > 0:
-                    disturbance = disturbance + self.torque_noise_std * rng.standard_normal(self.n)
-            applied_log[i + 1] = applied = robot.apply_torque(tau, disturbance)
-            if log is not None:
-                log.append(applied if disturbance is None else applied + disturbance)
-            world.step()
+                    disturbance = disturbance + self.torque_noise_std * rng.standard_normal(n)
+                applied_log[i] = apply(tau, disturbance)
+                physics_step()
         applied_log[0] = self._tau_prev
         # A non-finite controller output shows here (and in the state below), not as a per-step check.
         tv = float(np.abs(np.diff(applied_log, axis=0)).sum())
@@ -251,7 +248,7 @@ class JointTrackingEnv(gym.Env):
         unstable = not np.isfinite(tv)
         self._tau_prev = tau_prev
         self._step_count += 1
-        q, qd = robot.state()
+        q, qd = state()
         end = min(k0 + self.frame_skip, len(rq) - 1)
         unstable = unstable or not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.abs(qd) <= self._vel_bound))
         error = rq[end] - q
@@ -277,6 +274,11 @@ class JointTrackingEnv(gym.Env):
         if getattr(self, "world", None) is not None:
             self.world.close()
             self.world = None
+
+    @property
+    def step_torques(self) -> np.ndarray:
+        """The clipped motor torques of every physics step of the last env step (frame_skip × n, N·m)."""
+        return self._applied[1:].copy()
 
     # -- helpers ---------------------------------------------------------------------------------
     def _observation(self, q, qd, k):

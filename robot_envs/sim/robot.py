@@ -20,6 +20,7 @@ from robot_envs.sim.world import World
 #: PyBullet caps joint speeds at 100 rad/s by default, which a light wrist under a 300 N·m limit reaches
 #: in one millisecond; the cap is lifted far above any limit (divergence is the env's to detect).
 MAX_JOINT_SPEED = 1e6
+_TORQUE = pb.TORQUE_CONTROL
 
 
 @dataclass(frozen=True)
@@ -94,11 +95,12 @@ class Robot:
         such as friction or torque noise) for the next step; return the clipped motor torque."""
         applied = np.minimum(np.maximum(tau, self._lo), self._hi)
         sent = (applied if disturbance is None else applied + disturbance).tolist()  # a list crosses faster
-        if self._applied_at == self.world.steps:
+        now = self.world.steps
+        if self._applied_at == now:
             # PyBullet adds torques sent before one step; cancel the pending one exactly (x + (−x) = 0).
-            self._set_motors(self.body, self.joint_indices, pb.TORQUE_CONTROL, forces=[-f for f in self._pending], physicsClientId=self._cid)
-        self._set_motors(self.body, self.joint_indices, pb.TORQUE_CONTROL, forces=sent, physicsClientId=self._cid)
-        self._applied_at, self._pending = self.world.steps, sent
+            self._set_motors(self.body, self.joint_indices, _TORQUE, forces=[-f for f in self._pending], physicsClientId=self._cid)
+        self._set_motors(self.body, self.joint_indices, _TORQUE, forces=sent, physicsClientId=self._cid)
+        self._applied_at, self._pending = now, sent
         return applied
 
     def set_coulomb_friction(self, friction: np.ndarray) -> None:
