@@ -128,6 +128,7 @@ def summarize(results: list[EpisodeResult]) -> list[dict]:
         for metric in ("rms_error", "max_error", "torque_rms", "torque_tv", "settle_time", "seconds"):
             mean, ci = _mean_ci([getattr(r, metric) for r in group])
             row[metric], row[metric + "_ci95"] = mean, ci
+        row["settle_time_max"] = max(r.settle_time for r in group)
         rows.append(row)
     return rows
 

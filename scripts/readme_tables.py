@@ -1,12 +1,14 @@
 """Print the README's result tables (markdown) from runs/evaluate/results.json and runs/bench/bench.json.
 
-Usage: robot-envs evaluate && robot-envs bench && python scripts/readme_tables.py
+Usage: robot-envs evaluate && for i in 1 2 3 4 5; do robot-envs bench --out runs/bench_$i; done && python scripts/readme_tables.py
 """
 
 from __future__ import annotations
 
+import glob
 import json
 import math
+import os
 import sys
 
 
@@ -41,8 +43,8 @@ def bars_table(rows, bench) -> str:
     lines.append(f"| 2 kg payload, last 5 s: `robust` ≤ 1/3 of `computed_torque` (τ TV {rb['torque_tv']:.0f} vs {ctp['torque_tv']:.0f} N·m) | {rb['rms_error'] / ctp['rms_error']:.3f} | {'yes' if rb['rms_error'] <= ctp['rms_error'] / 3 else 'NO'} |")
     for (robot, case, c), r in sorted(get.items()):
         if case == "regulation" and c == "pd_gravity":
-            ok = r["settle_time"] <= 3.0 and r["unstable"] == 0
-            lines.append(f"| `pd_gravity` regulation (0.2 rad on every joint) to ≤ 1e-3 rad within 3 s, {robot} | {_fmt(r['settle_time'])} s (mean of {r['episodes']}) | {'yes' if ok else 'NO'} |")
+            ok = r["settle_time_max"] <= 3.0 and r["unstable"] == 0
+            lines.append(f"| `pd_gravity` regulation (0.2 rad on every joint) to ≤ 1e-3 rad within 3 s, {robot} | {_fmt(r['settle_time_max'])} s (worst of {r['episodes']}) | {'yes' if ok else 'NO'} |")
     if bench:
         ratio = bench["ratio_env_to_bare"]
         lines.append(f"| bench: env ≤ 2.5× bare physics | {ratio:.2f}× | {'yes' if ratio <= 2.5 else 'NO'} |")
@@ -52,27 +54,28 @@ def bars_table(rows, bench) -> str:
     return "\n".join(lines)
 
 
-def bench_table(b) -> str:
-    lines = ["| measure | value |", "|---|---|"]
-    lines.append(f"| env steps/s (20 physics steps each) | {b['env_steps_per_s']:.0f} |")
-    lines.append(f"| env µs per physics step | {b['env_us_per_physics_step']:.1f} |")
-    lines.append(f"| bare physics µs per step | {b['bare_us_per_physics_step']:.1f} |")
-    lines.append(f"| ratio env / bare | {b['ratio_env_to_bare']:.2f}× |")
-    if b.get("panda_gym_steps_per_s"):
-        lines.append(f"| panda-gym PandaReach-v3 env steps/s | {b['panda_gym_steps_per_s']:.0f} |")
-        lines.append(f"| ours / panda-gym | {b['ratio_ours_to_panda_gym']:.2f}× |")
+def bench_table(runs) -> str:
+    lines = ["| run | env steps/s | env µs / physics step | bare µs / physics step | env / bare | panda-gym steps/s | ours / panda-gym |",
+             "|---|---|---|---|---|---|---|"]
+    for name, b in runs:
+        peer = b.get("panda_gym_steps_per_s")
+        peer_rate = f"{peer:.0f}" if peer else "–"
+        peer_ratio = f"{b['ratio_ours_to_panda_gym']:.2f}×" if peer else "–"
+        lines.append(f"| {name} | {b['env_steps_per_s']:.0f} | {b['env_us_per_physics_step']:.1f} | {b['bare_us_per_physics_step']:.1f} | "
+                     f"{b['ratio_env_to_bare']:.2f}× | {peer_rate} | {peer_ratio} |")
     return "\n".join(lines)
 
 
 def main() -> int:
     rows = json.load(open("runs/evaluate/results.json"))["rows"]
-    try:
-        bench = json.load(open("runs/bench/bench.json"))
-    except FileNotFoundError:
-        bench = None
-    print("## results\n" + results_table(rows) + "\n\n## bars\n" + bars_table(rows, bench))
-    if bench:
-        print("\n## bench\n" + bench_table(bench))
+    runs = [(os.path.dirname(p), json.load(open(p))) for p in sorted(glob.glob("runs/bench*/bench.json"))]
+    # The bars quote the worst run: the machines are noisy and a bar must hold in each.
+    worst = max(runs, key=lambda r: r[1]["ratio_env_to_bare"])[1] if runs else None
+    if worst and any(r[1].get("ratio_ours_to_panda_gym") for r in runs):
+        worst = dict(worst, ratio_ours_to_panda_gym=min(r[1]["ratio_ours_to_panda_gym"] for r in runs if r[1].get("ratio_ours_to_panda_gym")))
+    print("## results\n" + results_table(rows) + "\n\n## bars\n" + bars_table(rows, worst))
+    if runs:
+        print("\n## bench\n" + bench_table(runs))
     return 0
 
 
