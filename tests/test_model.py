@@ -11,6 +11,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from _urdfs import joint, write_urdf
+
 from robot_envs import urdf
 from robot_envs.model import RobotModel
 from robot_envs.robots import ROBOT_NAMES, robot_spec
@@ -254,23 +256,6 @@ def test_perturbed_rejects_nonsense(model):
 
 
 # -- bad input -------------------------------------------------------------------------------------
-_LINK = '<link name="{name}"><inertial><mass value="1.0"/><origin xyz="0 0 0.1" rpy="0 0 0"/>' \
-        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
-
-
-def _joint(name, kind, parent, child):
-    limit = '<limit lower="-1" upper="1" effort="10" velocity="1"/>' if kind in ("revolute", "prismatic") else ""
-    axis = '<axis xyz="0 0 1"/>' if kind != "fixed" else ""
-    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="0 0 0.2" rpy="0 0 0"/>{axis}{limit}</joint>')
-
-
-def _write_urdf(path, links, joints):
-    text = '<?xml version="1.0"?><robot name="t">' + "".join(_LINK.format(name=n) for n in links) + "".join(joints) + "</robot>"
-    path.write_text(text)
-    return str(path)
-
-
 def test_unknown_robot_name_lists_valid_robots():
     with pytest.raises(ValueError) as info:
         robot_spec("pandaa")
@@ -287,8 +272,8 @@ def test_missing_urdf_file():
 
 def test_valid_urdf_by_path_is_accepted(tmp_path):
     """Control for the rejections below: the same kind of file, but a serial arm, loads."""
-    path = _write_urdf(tmp_path / "arm.urdf", ["base", "l1", "l2"],
-                       [_joint("j1", "revolute", "base", "l1"), _joint("j2", "revolute", "l1", "l2")])
+    path = write_urdf(tmp_path / "arm.urdf", ["base", "l1", "l2"],
+                       [joint("j1", "revolute", "base", "l1"), joint("j2", "revolute", "l1", "l2")])
     spec = robot_spec(path)
     assert spec.ee_frame == "l2"
     m = RobotModel.from_urdf(path)
@@ -300,8 +285,8 @@ def test_urdf_error_is_a_value_error():
 
 
 def test_floating_joint_is_rejected(tmp_path):
-    path = _write_urdf(tmp_path / "floating.urdf", ["world", "base", "l1"],
-                       [_joint("float", "floating", "world", "base"), _joint("j1", "revolute", "base", "l1")])
+    path = write_urdf(tmp_path / "floating.urdf", ["world", "base", "l1"],
+                       [joint("float", "floating", "world", "base"), joint("j1", "revolute", "base", "l1")])
     with pytest.raises(urdf.URDFError, match="float"):
         robot_spec(path)
     with pytest.raises(urdf.URDFError):
@@ -309,7 +294,7 @@ def test_floating_joint_is_rejected(tmp_path):
 
 
 def test_no_movable_joint_is_rejected(tmp_path):
-    path = _write_urdf(tmp_path / "rigid.urdf", ["base", "l1"], [_joint("weld", "fixed", "base", "l1")])
+    path = write_urdf(tmp_path / "rigid.urdf", ["base", "l1"], [joint("weld", "fixed", "base", "l1")])
     with pytest.raises(urdf.URDFError, match="movable"):
         robot_spec(path)
     with pytest.raises(urdf.URDFError):
@@ -317,8 +302,8 @@ def test_no_movable_joint_is_rejected(tmp_path):
 
 
 def test_branching_chain_is_rejected(tmp_path):
-    path = _write_urdf(tmp_path / "tree.urdf", ["base", "a", "b"],
-                       [_joint("ja", "revolute", "base", "a"), _joint("jb", "revolute", "base", "b")])
+    path = write_urdf(tmp_path / "tree.urdf", ["base", "a", "b"],
+                       [joint("ja", "revolute", "base", "a"), joint("jb", "revolute", "base", "b")])
     with pytest.raises(urdf.URDFError, match="serial"):
         robot_spec(path)
     with pytest.raises(urdf.URDFError):

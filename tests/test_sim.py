@@ -7,6 +7,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from _urdfs import joint, write_urdf
+
 from robot_envs import urdf
 from robot_envs.assets.panda_inertial import PANDA_INERTIAL
 from robot_envs.envs.plant import PAYLOAD_LINK, make_plant
@@ -261,26 +263,9 @@ def test_repeated_apply_torque_before_a_step_stays_within_effort_limits(fresh):
 
 
 # -- bad URDFs at the sim layer --------------------------------------------------------------------
-_LINK = '<link name="{name}"><inertial><mass value="1.0"/><origin xyz="0 0 0.1" rpy="0 0 0"/>' \
-        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
-
-
-def _joint(name, kind, parent, child):
-    limit = '<limit lower="-1" upper="1" effort="10" velocity="1"/>' if kind in ("revolute", "prismatic") else ""
-    axis = '<axis xyz="0 0 1"/>' if kind != "fixed" else ""
-    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="0 0 0.2" rpy="0 0 0"/>{axis}{limit}</joint>')
-
-
-def _write_urdf(path, links, joints):
-    text = '<?xml version="1.0"?><robot name="t">' + "".join(_LINK.format(name=n) for n in links) + "".join(joints) + "</robot>"
-    path.write_text(text)
-    return str(path)
-
-
 def test_robot_loads_a_valid_urdf_by_path(world, tmp_path):
-    path = _write_urdf(tmp_path / "arm.urdf", ["base", "l1", "l2"],
-                       [_joint("j1", "revolute", "base", "l1"), _joint("j2", "revolute", "l1", "l2")])
+    path = write_urdf(tmp_path / "arm.urdf", ["base", "l1", "l2"],
+                       [joint("j1", "revolute", "base", "l1"), joint("j2", "revolute", "l1", "l2")])
     robot = Robot(world, path)
     assert robot.dof == 2
     model = RobotModel.from_urdf(path, inertials=robot.inertials())
@@ -291,12 +276,12 @@ def test_robot_loads_a_valid_urdf_by_path(world, tmp_path):
 @pytest.mark.parametrize("case", ["floating", "no_movable", "branching"])
 def test_robot_rejects_non_serial_urdfs(world, tmp_path, case):
     if case == "floating":
-        path = _write_urdf(tmp_path / "f.urdf", ["world", "base", "l1"],
-                           [_joint("float", "floating", "world", "base"), _joint("j1", "revolute", "base", "l1")])
+        path = write_urdf(tmp_path / "f.urdf", ["world", "base", "l1"],
+                           [joint("float", "floating", "world", "base"), joint("j1", "revolute", "base", "l1")])
     elif case == "no_movable":
-        path = _write_urdf(tmp_path / "n.urdf", ["base", "l1"], [_joint("weld", "fixed", "base", "l1")])
+        path = write_urdf(tmp_path / "n.urdf", ["base", "l1"], [joint("weld", "fixed", "base", "l1")])
     else:
-        path = _write_urdf(tmp_path / "b.urdf", ["base", "a", "b"],
-                           [_joint("ja", "revolute", "base", "a"), _joint("jb", "revolute", "base", "b")])
+        path = write_urdf(tmp_path / "b.urdf", ["base", "a", "b"],
+                           [joint("ja", "revolute", "base", "a"), joint("jb", "revolute", "base", "b")])
     with pytest.raises(urdf.URDFError):
         Robot(world, path)
