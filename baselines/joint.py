@@ -15,16 +15,13 @@ import pinocchio as pin
 from scipy.linalg import solve_continuous_lyapunov
 
 from baselines import gains as G
-from robot_envs.control import JointReference, JointState, build_config
+from robot_envs.control import JointReference, JointState, build_config, per_joint
 
 Vector = Optional[Sequence[float]]
 
 
 def _vector(value, n: int, name: str) -> np.ndarray:
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"gain '{name}' must be finite, got {value}")
-    return arr
+    return per_joint(value, n, f"gain '{name}'")
 
 
 @dataclass(frozen=True)
@@ -289,6 +286,7 @@ class AdaptiveInverseDynamics(_JointController):
         nu = self.gains.normalization
         if self.gamma < 0 or (nu is not None and not nu > 0):
             raise ValueError(f"adaptation_rate must be >= 0 and normalization > 0 (or None), got {self.gamma}, {nu}")
+        self.nu = nu
         self.inv_nu2 = 0.0 if nu is None else 1.0 / nu**2
         self.pi0 = self.model.parameters()
 

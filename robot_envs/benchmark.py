@@ -106,6 +106,8 @@ def _time_peer(env, steps: int) -> float:
 
 
 def bench(config: BenchConfig = BenchConfig(), echo=print) -> dict:
+    if config.steps < 1 or config.repeats < 1:
+        raise ValueError(f"steps and repeats must be >= 1, got steps={config.steps}, repeats={config.repeats}")
     env = _make_env(config)
     bare = _BareReplay(config)
     peer = _make_peer() if config.peer else None
@@ -141,7 +143,7 @@ def bench(config: BenchConfig = BenchConfig(), echo=print) -> dict:
     echo(f"  bare:       {'':8s}                {result['bare_us_per_physics_step']:6.1f} µs per physics step (replayed torques)")
     echo(f"  ratio env / bare physics: {result['ratio_env_to_bare']:.2f}×")
     if peer_time is None:
-        echo("  panda-gym: not installed (pip install panda-gym) — peer comparison skipped")
+        echo("  panda-gym: skipped (--no-peer)" if not config.peer else "  panda-gym: not installed (pip install panda-gym) — peer comparison skipped")
     else:
         echo(f"  panda-gym PandaReach-v3: {result['panda_gym_steps_per_s']:8.0f} env steps/s;  ours / panda-gym = {result['ratio_ours_to_panda_gym']:.2f}×")
     os.makedirs(config.out_dir, exist_ok=True)

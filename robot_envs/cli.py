@@ -7,7 +7,14 @@ import sys
 
 
 def _csv(kind):
-    return lambda text: tuple(kind(x) for x in text.split(",") if x)
+    def parse(text: str) -> tuple:
+        try:
+            return tuple(kind(x) for x in text.split(",") if x)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected comma-separated {kind.__name__} values, got {text!r}") from None
+
+    parse.__name__ = f"comma-separated {kind.__name__} list"
+    return parse
 
 
 def _evaluate(args) -> int:
@@ -30,6 +37,19 @@ def _bench(args) -> int:
     return 0
 
 
+def _gain_units(controller: str) -> dict[str, str]:
+    """The gains `robot-envs gains` prints for a controller, with their units."""
+    if controller in ("computed_torque", "robust"):
+        units = {"kp": "1/s²", "kd": "1/s", "rho": "rad/s²", "eps": "(units of z)"}
+    elif controller == "pi_cascade":
+        units = {"kp": "1/s", "kv": "N·m·s/rad", "ki": "N·m/rad"}
+    elif controller == "adaptive":
+        units = {"lam": "1/s", "kd": "N·m·s/rad", "gamma": "", "nu": ""}
+    else:
+        units = {"kp": "N·m/rad", "ki": "N·m/(rad·s)", "kd": "N·m·s/rad"}
+    return units
+
+
 def _gains(args) -> int:
     import numpy as np
 
@@ -45,10 +65,11 @@ def _gains(args) -> int:
             ctrl = baselines.make(name, model, args.dt)
             spec = ctrl.spec
             parts = [f"ω_n={spec.omega_n:g} rad/s ζ={spec.zeta:g}"]
-            for attr in ("kp", "ki", "kd", "kv", "lam", "rho", "eps", "gamma"):
+            for attr, unit in _gain_units(name).items():
                 if hasattr(ctrl, attr):
                     value = getattr(ctrl, attr)
-                    parts.append(f"{attr}={np.array2string(np.asarray(value), precision=3)}" if np.ndim(value) else f"{attr}={value:.4g}")
+                    text = np.array2string(np.asarray(value), precision=3) if np.ndim(value) else f"{value:.4g}"
+                    parts.append(f"{attr}={text} {unit}".rstrip())
             print(f"- {name}: " + "; ".join(parts))
     return 0
 
@@ -62,7 +83,8 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--robots", type=_csv(str), help="comma-separated (default: panda,kuka_iiwa,panda_pybullet_data)")
     ev.add_argument("--cases", type=_csv(str), help="comma-separated: nominal,payload,regulation (default: all)")
     ev.add_argument("--seeds", type=_csv(int), help="comma-separated ints (default: 0,1,2)")
-    ev.add_argument("--episode-seconds", type=float, default=10.0)
+    ev.add_argument("--episode-seconds", type=float, default=10.0,
+                    help="episode length for nominal and payload (payload is measured over the last half); regulation runs 3 s")
     ev.add_argument("--workers", type=int, default=2)
     ev.add_argument("--out", default="runs/evaluate")
     ev.add_argument("--no-plot", action="store_true")
@@ -83,7 +105,11 @@ def main(argv: list[str] | None = None) -> int:
     ga.set_defaults(func=_gains)
 
     args = parser.parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except (ValueError, FileNotFoundError) as exc:
+        # Bad input is the user's to fix: say what was wrong, without a traceback.
+        parser.exit(2, f"robot-envs {args.command}: error: {exc}\n")
 
 
 if __name__ == "__main__":

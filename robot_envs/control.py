@@ -75,9 +75,19 @@ def make_controller(controller: Any, model, dt: float, registry: dict[str, str] 
 
 
 def build_config(config_cls, values: dict, owner: str):
-    """Instantiate a gains dataclass, naming the valid keys when one is unknown."""
+    """Instantiate a gains/config dataclass, naming the valid keys when one is unknown."""
     fields = [f.name for f in dataclasses.fields(config_cls)]
     unknown = sorted(set(values) - set(fields))
     if unknown:
         raise ValueError(f"unknown option(s) {', '.join(map(repr, unknown))} for {owner}; valid: {', '.join(fields)}")
     return config_cls(**values)
+
+
+def per_joint(value, n: int, name: str) -> np.ndarray:
+    """A finite per-joint vector from a scalar or an n-vector, or a ValueError that names `name` and n."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != n):
+        raise ValueError(f"{name} must be a scalar or a vector of {n} values (one per joint), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {value}")
+    return np.broadcast_to(arr, (n,)).copy()

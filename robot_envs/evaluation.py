@@ -5,7 +5,8 @@ Metrics per episode (from `info`, sampled at every env step inside the window):
   max_error   max |tracking_error|                                   (rad)
   torque_rms  √(mean of torque²)                                     (N·m)
   torque_tv   Σ torque_variation (total variation of τ over physics steps: chattering)  (N·m)
-  settle_time time after which max |error| stays ≤ 1e-3 rad          (s; regulation case only; inf: never)
+  settle_time time after which max |error| stays ≤ 1e-3 rad          (s; regulation case only; inf: never;
+              null in results.json where it is not defined or never reached)
   seconds     wall-clock time of the episode                         (s)
 Each (controller, robot, case) row reports the mean over seeds and a 95 % t-interval half-width.
 """
@@ -22,10 +23,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-#: Uncertainty cases: env kwargs, reset options, and the metric window start (s).
+#: Cases: env kwargs, reset options, and where the metric window starts, as a fraction of the episode
+#: (the payload case measures the last half: after the adaptive controller's transient). Regulation
+#: episodes last 3 s whatever --episode-seconds says (the bar: within 1e-3 rad in 3 s).
 CASES = {
     "nominal": dict(env={}, options=None, window=0.0),
-    "payload": dict(env={"payload_mass": 2.0}, options=None, window=5.0),
+    "payload": dict(env={"payload_mass": 2.0}, options=None, window=0.5),
     "regulation": dict(env={"trajectory_kwargs": {"amplitude": 0.0}, "episode_seconds": 3.0}, options={"initial_error": 0.2}, window=0.0),
 }
 SETTLE_TOLERANCE = 1e-3
@@ -68,6 +71,7 @@ def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, 
 
     spec = CASES[case]
     kwargs = {"episode_seconds": episode_seconds, **spec["env"]}
+    window = spec["window"] * kwargs["episode_seconds"]
     env = gym.make(env_id, robot=robot, controller=controller, disable_env_checker=True, **kwargs)
     try:
         env.reset(seed=seed, options=spec["options"])
@@ -79,7 +83,7 @@ def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, 
             times.append(info["time"])
             errors.append(info["tracking_error"])
             torques.append(info["torque"])
-            if info["time"] > spec["window"]:
+            if info["time"] > window:
                 tv += info["torque_variation"]
             if terminated or truncated:
                 break
@@ -89,7 +93,7 @@ def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, 
     t = np.array(times)
     err = np.array(errors)
     tau = np.array(torques)
-    inside = t > spec["window"]
+    inside = t > window
     we, wt = err[inside], tau[inside]
     per_step = np.abs(err).max(axis=1)
     outside = np.nonzero(~(per_step <= SETTLE_TOLERANCE))[0]
@@ -134,13 +138,14 @@ def summarize(results: list[EpisodeResult]) -> list[dict]:
 
 
 def format_table(rows: list[dict]) -> str:
-    head = f"{'robot':10s} {'case':10s} {'controller':16s} {'RMS err (rad)':>22s} {'max err':>10s} {'τ RMS':>8s} {'τ TV':>10s} {'settle s':>8s} {'ep s':>6s} {'unst':>4s}"
+    w = max([5] + [len(r["robot"]) for r in rows])
+    head = f"{'robot':{w}s} {'case':10s} {'controller':16s} {'RMS err (rad)':>22s} {'max err':>10s} {'τ RMS':>8s} {'τ TV':>10s} {'settle s':>8s} {'ep s':>6s} {'unst':>4s}"
     lines = [head, "-" * len(head)]
     for r in rows:
         ci = r["rms_error_ci95"]
         rms = f"{r['rms_error']:.3e}" + (f" ±{ci:.1e}" if np.isfinite(ci) else "")
         lines.append(
-            f"{r['robot']:10s} {r['case']:10s} {r['controller']:16s} {rms:>22s} {r['max_error']:10.3e} {r['torque_rms']:8.2f} "
+            f"{r['robot']:{w}s} {r['case']:10s} {r['controller']:16s} {rms:>22s} {r['max_error']:10.3e} {r['torque_rms']:8.2f} "
             f"{r['torque_tv']:10.1f} {'-' if math.isnan(r['settle_time']) else format(r['settle_time'], '8.3f'):>8s} {r['seconds']:6.2f} {r['unstable']:4d}"
         )
     return "\n".join(lines)
@@ -173,7 +178,17 @@ def evaluate(config: EvalConfig = EvalConfig(), echo=print) -> list[dict]:
     """Run the grid, print the table, write results.json, results.csv, episodes.csv and error_vs_time.png."""
     from robot_envs.control import JOINT_CONTROLLERS
 
+    from robot_envs.robots import robot_spec
+
     controllers = config.controllers or tuple(JOINT_CONTROLLERS)
+    for robot in config.robots:
+        robot_spec(robot)  # raises here, naming the valid robots, rather than inside a worker
+    if config.workers < 1:
+        raise ValueError(f"workers must be >= 1, got {config.workers}")
+    if len(set(config.seeds)) != len(config.seeds):
+        raise ValueError(f"seeds must be distinct (repeated seeds are not independent episodes), got {config.seeds}")
+    if not config.episode_seconds > 0:
+        raise ValueError(f"episode_seconds must be > 0, got {config.episode_seconds}")
     unknown = [c for c in controllers if c not in JOINT_CONTROLLERS]
     if unknown:
         raise ValueError(f"unknown controller(s) {unknown}; choose from: {', '.join(JOINT_CONTROLLERS)}")
@@ -194,7 +209,9 @@ def evaluate(config: EvalConfig = EvalConfig(), echo=print) -> list[dict]:
     echo(format_table(rows))
     os.makedirs(config.out_dir, exist_ok=True)
     with open(os.path.join(config.out_dir, "results.json"), "w") as f:
-        json.dump({"config": asdict(config), "rows": rows, "wall_seconds": time.perf_counter() - start}, f, indent=1)
+        # Strict JSON: NaN (no value, e.g. settle time outside regulation) and ∞ (never settled) become null.
+        clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()} for r in rows]
+        json.dump({"config": asdict(config), "rows": clean, "wall_seconds": time.perf_counter() - start}, f, indent=1, allow_nan=False)
     with open(os.path.join(config.out_dir, "results.csv"), "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()

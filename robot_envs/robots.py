@@ -81,4 +81,6 @@ def robot_spec(robot: str) -> RobotSpec:
         raise ValueError(f"unknown robot '{robot}'; choose one of: {', '.join(ROBOT_NAMES)}, or give a path to a .urdf file")
     tree = urdf.parse(robot)
     urdf.serial_chain(tree, source=f"URDF '{robot}'")
-    return RobotSpec(os.path.splitext(os.path.basename(robot))[0], os.path.abspath(robot), urdf.tip_link(tree))
+    # Named by its path, so that a file called panda.urdf never takes the Panda's defaults.
+    path = os.path.abspath(robot)
+    return RobotSpec(path, path, urdf.tip_link(tree))

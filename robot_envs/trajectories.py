@@ -35,6 +35,15 @@ class TrajectoryConfig:
     min_peak_speed: float = 0.6
     max_speed_fraction: float = 0.8
 
+    def __post_init__(self):
+        for name in ("amplitude", "centre_spread", "margin", "min_peak_speed"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"trajectory option {name} must be >= 0, got {getattr(self, name)}")
+        if not 0 < self.min_frequency <= self.max_frequency:
+            raise ValueError(f"need 0 < min_frequency <= max_frequency (Hz), got {self.min_frequency}, {self.max_frequency}")
+        if not (self.components >= 1 and self.segment_seconds > 0 and 0 < self.max_speed_fraction <= 1):
+            raise ValueError("need components >= 1, segment_seconds > 0 and 0 < max_speed_fraction <= 1")
+
 
 class Trajectory:
     """A sampled joint reference: q, qd, qdd arrays of shape (len(t), n)."""

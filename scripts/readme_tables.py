@@ -14,7 +14,7 @@ import sys
 
 def _fmt(x: float, digits: int = 3) -> str:
     if x is None or (isinstance(x, float) and math.isnan(x)):
-        return "–"
+        return "–"  # results.json writes both "undefined" and "never" as null; see settle rules there
     if math.isinf(x):
         return "∞"
     return f"{x:.{digits}g}" if abs(x) >= 1e-2 else f"{x:.{digits - 1}e}"
@@ -43,7 +43,7 @@ def bars_table(rows, bench) -> str:
     lines.append(f"| 2 kg payload, last 5 s: `robust` ≤ 1/3 of `computed_torque` (τ TV {rb['torque_tv']:.0f} vs {ctp['torque_tv']:.0f} N·m) | {rb['rms_error'] / ctp['rms_error']:.3f} | {'yes' if rb['rms_error'] <= ctp['rms_error'] / 3 else 'NO'} |")
     for (robot, case, c), r in sorted(get.items()):
         if case == "regulation" and c == "pd_gravity":
-            ok = r["settle_time_max"] <= 3.0 and r["unstable"] == 0
+            ok = r["settle_time_max"] is not None and r["settle_time_max"] <= 3.0 and r["unstable"] == 0
             lines.append(f"| `pd_gravity` regulation (0.2 rad on every joint) to ≤ 1e-3 rad within 3 s, {robot} | {_fmt(r['settle_time_max'])} s (worst of {r['episodes']}) | {'yes' if ok else 'NO'} |")
     if bench:
         ratio = bench["ratio_env_to_bare"]
@@ -68,7 +68,9 @@ def bench_table(runs) -> str:
 
 def main() -> int:
     rows = json.load(open("runs/evaluate/results.json"))["rows"]
-    runs = [(os.path.dirname(p), json.load(open(p))) for p in sorted(glob.glob("runs/bench*/bench.json"))]
+    # Only runs of the configuration the bars are about (a bench of another robot or controller is not one).
+    runs = [(os.path.dirname(p), b) for p in sorted(glob.glob("runs/bench*/bench.json")) for b in [json.load(open(p))]
+            if b["config"]["robot"] == "panda" and b["config"]["controller"] == "computed_torque" and b["config"]["control_dt"] == 0.02]
     # The bars quote the worst run: the machines are noisy and a bar must hold in each.
     worst = max(runs, key=lambda r: r[1]["ratio_env_to_bare"])[1] if runs else None
     if worst and any(r[1].get("ratio_ours_to_panda_gym") for r in runs):

@@ -65,9 +65,9 @@ def test_gymnasium_check_env(env_factory, controller):
     with warnings.catch_warnings():
         # Box(-inf, inf) observation bounds are warned about; they are documented.
         warnings.simplefilter("ignore")
-        # The render check makes env.spec with every metadata render mode, including "human" (a PyBullet
-        # GUI): without an X server PyBullet exits the process. rgb_array is tested below.
-        gym.utils.env_checker.check_env(env.unwrapped, skip_render_check=True)
+        # The render check makes the env with every metadata render mode: "human" is listed only where a
+        # display exists, so the full check runs headless too.
+        gym.utils.env_checker.check_env(env.unwrapped)
 
 
 @pytest.mark.parametrize("controller", [None, "computed_torque"])
@@ -420,3 +420,80 @@ def test_render_rgb_array(env_factory):
     assert isinstance(frame, np.ndarray) and frame.dtype == np.uint8
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.shape[0] > 0 and frame.shape[1] > 0
     assert frame.std() > 0  # not a blank image
+
+
+# -- input validation, reward and info details ----------------------------------------------------------
+@pytest.mark.parametrize("options, match", [
+    ({"initial_error": np.nan}, "finite"),
+    ({"initial_error": [0.1, 0.2]}, "7 values"),
+    ({"initial_error": 10.0}, "outside their limits"),
+])
+def test_bad_initial_error(env_factory, options, match):
+    env = env_factory(controller="pd_gravity")
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options=options)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"viscous_friction": [1.0, 2.0]}, "viscous_friction must be a scalar or a vector of 7"),
+    ({"coulomb_friction": np.nan}, "coulomb_friction must be finite"),
+    ({"controller": "pd_gravity", "controller_kwargs": {"kp": [1.0, 2.0, 3.0]}}, "gain 'kp' must be a scalar or a vector of 7"),
+    ({"trajectory_kwargs": {"amplitud": 0.3}}, "valid: amplitude"),
+    ({"trajectory_kwargs": {"amplitude": -0.1}}, "amplitude must be >= 0"),
+    ({"error_scale": 0.0}, "error_scale"),
+])
+def test_bad_kwargs_name_the_problem(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        make(**kwargs)
+
+
+class _WrongShape:
+    def reset(self):
+        pass
+
+    def __call__(self, state, reference, residual=None):
+        return np.zeros(3)
+
+
+def test_controller_output_of_wrong_shape_is_named(env_factory):
+    env = env_factory(controller=_WrongShape())
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"shape \(3,\); expected \(7,\)"):
+        env.step(np.zeros(N, dtype=np.float32))
+
+
+def test_first_step_torque_variation_starts_at_first_torque(env_factory):
+    """No jump from an imaginary zero torque at the episode start is counted as chattering."""
+    env = env_factory(controller="computed_torque")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(N, dtype=np.float32))
+    torques = env.unwrapped.step_torques
+    expected = np.abs(np.diff(torques, axis=0)).sum()
+    assert info["torque_variation"] == pytest.approx(expected, rel=1e-12)
+    assert info["torque_variation"] < 0.5 * np.abs(torques[0]).sum()
+
+
+def test_saturation_is_reported(env_factory):
+    env = env_factory(controller=None)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.ones(N, dtype=np.float32))
+    assert info["saturation"] == 1.0
+    env2 = env_factory(controller="computed_torque")
+    env2.reset(seed=0)
+    _, _, _, _, info2 = env2.step(np.zeros(N, dtype=np.float32))
+    assert info2["saturation"] == 0.0
+
+
+def test_reward_is_tracking_dominated_at_the_baseline(env_factory):
+    """At the computed-torque baseline the error term, not the effort term, sets the reward, and it is
+    the documented −error_weight·RMS/error_scale."""
+    env = env_factory(controller="computed_torque")
+    env.reset(seed=0)
+    for _ in range(10):
+        _, reward, _, _, info = env.step(np.zeros(N, dtype=np.float32))
+    e = info["tracking_error"]
+    assert reward == pytest.approx(-np.sqrt(np.mean(e**2)) / 0.01, rel=1e-9)
+    a = np.full(N, 0.5, dtype=np.float32)
+    _, reward_a, _, _, info = env.step(a)
+    e = info["tracking_error"]
+    assert reward_a == pytest.approx(-np.sqrt(np.mean(e**2)) / 0.01 - 1e-3 * 0.25, rel=1e-9)

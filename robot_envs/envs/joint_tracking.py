@@ -8,9 +8,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from robot_envs.control import JointReference, JointState, make_controller
+from robot_envs.control import JointReference, JointState, build_config, make_controller, per_joint
 from robot_envs.envs.plant import make_plant
 from robot_envs.sim import World, WorldConfig
+from robot_envs.sim.world import display_available
 from robot_envs.trajectories import TRAJECTORIES, TrajectoryConfig, make_trajectory
 
 OBS_BLOCKS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref", "error")
@@ -45,15 +46,21 @@ class JointTrackingEnv(gym.Env):
     | 5     | q̄ − q  | measured tracking error                   | rad     |
 
     ## Rewards
-    r = −error_weight · ‖q̄ − q‖² / n − torque_weight · ‖τ / τ_max‖² / n, at the end of the step (true q,
-    applied τ).
+    r = −error_weight · RMS(q̄ − q) / error_scale − action_weight · ‖a‖² / n, at the end of the step (true q;
+    RMS over the n joints; a the clipped action, i.e. the residual — or the raw torque — as a fraction of
+    its bound). A step that ends unstable gets r = −unstable_penalty instead. With the defaults the
+    computed-torque baseline earns about −0.007 per step and pd_gravity about −1.3 (Panda).
 
     ## Starting State
     On the reference: q(0) = q̄(0), q̇(0) = q̄̇(0); `reset(options={"initial_error": e})` starts at
-    q(0) = q̄(0) − e instead (rad, scalar or n-vector; for regulation tests). The reference is drawn from the env's `np_random`:
+    q(0) = q̄(0) − e instead (rad, scalar or n-vector, finite; a start outside the joint limits raises). The reference is drawn from the env's `np_random`:
     `multisine` (3 sines per joint, 0.1–0.4 Hz, time-compressed so peak speeds reach ≥ 0.6 rad/s and stay
     ≤ 0.8× the velocity limits; swing exactly ±0.45 rad over 10 s around q₀ + U(±0.15) where the limits allow) or `quintic` (random via-points every
     1.5 s, quintic blends). Same seed, same episode.
+
+    ## Scene
+    The arm alone: no ground plane, and PyBullet's default of no self-collision; URDF joint limits are
+    enforced by PyBullet (the references stay 0.1 rad inside them).
 
     ## Episode End
     Truncation after `episode_seconds`; truncation with `info["unstable"] = True` when the state becomes
@@ -63,8 +70,9 @@ class JointTrackingEnv(gym.Env):
 
     ## Info
     `tracking_error` (q̄ − q, rad, true state, end of step), `torque` (applied clipped τ, N·m, last physics
-    step), `torque_variation` (Σ over the step's physics steps of ‖τ_k − τ_{k−1}‖₁, N·m), `time` (s),
-    `unstable` (bool).
+    step), `torque_variation` (Σ over the step's physics steps of ‖τ_k − τ_{k−1}‖₁, N·m; the first step of
+    an episode starts from τ(0)), `saturation` (fraction of the step's physics steps in which some joint's
+    torque sat at its effort limit), `time` (s), `unstable` (bool).
 
     ## Arguments
     | kwarg | default | meaning |
@@ -85,14 +93,17 @@ class JointTrackingEnv(gym.Env):
     | torque_noise_std | 0.0 | std of Gaussian noise added to the applied torque (N·m) |
     | encoder_noise_std | 0.0 | std of Gaussian noise on measured q (rad) |
     | velocity_noise_std | 0.0 | std of Gaussian noise on measured q̇ (rad/s) |
-    | error_weight, torque_weight | 1.0, 1e-3 | reward weights |
-    | render_mode | None | None, "rgb_array" or "human" (GUI; one per process) |
+    | error_weight, error_scale | 1.0, 0.01 | reward: weight of the RMS tracking error, and the error (rad) that costs `error_weight` |
+    | action_weight | 1e-3 | reward: weight of ‖a‖²/n |
+    | unstable_penalty | 100.0 | reward of a step that ends unstable is −unstable_penalty |
+    | render_mode | None | None, "rgb_array", or "human" (PyBullet GUI; needs a display; one per process) |
 
     ## Version History
     v0: first version.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+    # "human" (the PyBullet GUI) is offered only where a display exists, so headless checkers do not try it.
+    metadata = {"render_modes": ["rgb_array"] + (["human"] if display_available() else []), "render_fps": 50}
 
     def __init__(
         self,
@@ -113,7 +124,9 @@ class JointTrackingEnv(gym.Env):
         encoder_noise_std: float = 0.0,
         velocity_noise_std: float = 0.0,
         error_weight: float = 1.0,
-        torque_weight: float = 1e-3,
+        error_scale: float = 0.01,
+        action_weight: float = 1e-3,
+        unstable_penalty: float = 100.0,
         render_mode: str | None = None,
     ):
         if trajectory not in TRAJECTORIES:
@@ -124,9 +137,12 @@ class JointTrackingEnv(gym.Env):
         if not episode_seconds >= control_dt:
             raise ValueError(f"episode_seconds must be at least control_dt, got {episode_seconds}")
         for name, value in (("torque_noise_std", torque_noise_std), ("encoder_noise_std", encoder_noise_std),
-                            ("velocity_noise_std", velocity_noise_std), ("residual_scale", residual_scale)):
+                            ("velocity_noise_std", velocity_noise_std), ("residual_scale", residual_scale),
+                            ("error_weight", error_weight), ("action_weight", action_weight), ("unstable_penalty", unstable_penalty)):
             if not value >= 0:
                 raise ValueError(f"{name} must be >= 0, got {value}")
+        if not error_scale > 0:
+            raise ValueError(f"error_scale must be > 0 rad, got {error_scale}")
         self.render_mode = render_mode
         self.world = World(WorldConfig(dt=physics_dt), render_mode=render_mode)
         try:
@@ -145,18 +161,19 @@ class JointTrackingEnv(gym.Env):
         self.control_dt = control_dt
         self.episode_steps = int(round(episode_seconds / control_dt))
         self.trajectory_kind = trajectory
-        self.trajectory_config = TrajectoryConfig(**(trajectory_kwargs or {}))
+        self.trajectory_config = build_config(TrajectoryConfig, dict(trajectory_kwargs or {}), "trajectory_kwargs")
         self.effort = self.robot.limits.effort.copy()
         self.residual_scale = float(residual_scale)
-        self.viscous = np.broadcast_to(np.asarray(viscous_friction, float), (n,)).copy()
-        coulomb = np.broadcast_to(np.asarray(coulomb_friction, float), (n,)).copy()
+        self.viscous = per_joint(viscous_friction, n, "viscous_friction")
+        coulomb = per_joint(coulomb_friction, n, "coulomb_friction")
         if np.any(self.viscous < 0) or np.any(coulomb < 0):
             raise ValueError("viscous_friction and coulomb_friction must be >= 0")
         self.robot.set_coulomb_friction(coulomb)
         self.torque_noise_std = float(torque_noise_std)
         self.encoder_noise_std = float(encoder_noise_std)
         self.velocity_noise_std = float(velocity_noise_std)
-        self.error_weight, self.torque_weight = float(error_weight), float(torque_weight)
+        self.error_weight, self.error_scale = float(error_weight), float(error_scale)
+        self.action_weight, self.unstable_penalty = float(action_weight), float(unstable_penalty)
         self.controller = None if controller is None else make_controller(controller, self.model, physics_dt, **(controller_kwargs or {}))
         if controller is None and controller_kwargs:
             raise ValueError("controller_kwargs given without a controller")
@@ -183,15 +200,17 @@ class JointTrackingEnv(gym.Env):
             unknown = sorted(set(options) - {"initial_error"})
             if unknown:
                 raise ValueError(f"unknown reset option(s) {unknown}; valid: 'initial_error'")
-            initial_error = np.broadcast_to(np.asarray(options.get("initial_error", 0.0), float), (self.n,))
-        lim = self.robot.limits
-        q0 = np.clip(self._ref_q[0] - initial_error, lim.lower, lim.upper)
+            initial_error = per_joint(options.get("initial_error", 0.0), self.n, "initial_error")
+        q0 = self._ref_q[0] - initial_error
+        if np.any(q0 < lim.lower) or np.any(q0 > lim.upper):
+            bad = [i for i in range(self.n) if not lim.lower[i] <= q0[i] <= lim.upper[i]]
+            raise ValueError(f"initial_error puts joints {bad} outside their limits (q(0) = q̄(0) − e = {q0[bad]} rad)")
         self.robot.set_state(q0, self._ref_qd[0])
         if self.controller is not None:
             self.controller.reset()
         self._step_count = 0
         self._unstable = False
-        self._tau_prev = np.zeros(self.n)
+        self._tau_prev = None
         self._applied = np.zeros((self.frame_skip + 1, self.n))
         self._last_obs = None
         q, qd = self.robot.state()
@@ -220,30 +239,38 @@ class JointTrackingEnv(gym.Env):
         applied_log = self._applied
         rq, rqd, rqdd = self._ref_q, self._ref_qd, self._ref_qdd
         noisy = self.encoder_noise_std > 0 or self.velocity_noise_std > 0 or self.torque_noise_std > 0 or np.any(self.viscous > 0)
-        if ctrl is not None and not noisy:
-            # The common case, kept free of per-step branches: it is most of an env step's time.
-            for i, k in enumerate(range(k0, k0 + self.frame_skip), 1):
-                q, qd = state()
-                applied_log[i] = apply(ctrl(JointState(q, qd, k * dt), JointReference(rq[k], rqd[k], rqdd[k]), command))
-                physics_step()
-        else:
-            rng = self.np_random
-            for i, k in enumerate(range(k0, k0 + self.frame_skip), 1):
-                q, qd = state()
-                if ctrl is None:
-                    tau = command
-                else:
-                    q_m = q + self.encoder_noise_std * rng.standard_normal(n) if self.encoder_noise_std > 0 else q
-                    qd_m = qd + self.velocity_noise_std * rng.standard_normal(n) if self.velocity_noise_std > 0 else qd
-                    tau = ctrl(JointState(q_m, qd_m, k * dt), JointReference(rq[k], rqd[k], rqdd[k]), command)
-                disturbance = -self.viscous * qd
-                if self.torque_noise_std > 0:
-                    disturbance = disturbance + self.torque_noise_std * rng.standard_normal(n)
-                applied_log[i] = apply(tau, disturbance)
-                physics_step()
-        applied_log[0] = self._tau_prev
+        try:
+            if not noisy:
+                # The common case, kept free of per-step branches but one: it is most of an env step's time.
+                for i, k in enumerate(range(k0, k0 + self.frame_skip), 1):
+                    q, qd = state()
+                    tau = command if ctrl is None else ctrl(JointState(q, qd, k * dt), JointReference(rq[k], rqd[k], rqdd[k]), command)
+                    applied_log[i] = apply(tau)
+                    physics_step()
+            else:
+                rng = self.np_random
+                for i, k in enumerate(range(k0, k0 + self.frame_skip), 1):
+                    q, qd = state()
+                    if ctrl is None:
+                        tau = command
+                    else:
+                        q_m = q + self.encoder_noise_std * rng.standard_normal(n) if self.encoder_noise_std > 0 else q
+                        qd_m = qd + self.velocity_noise_std * rng.standard_normal(n) if self.velocity_noise_std > 0 else qd
+                        tau = ctrl(JointState(q_m, qd_m, k * dt), JointReference(rq[k], rqd[k], rqdd[k]), command)
+                    disturbance = -self.viscous * qd
+                    if self.torque_noise_std > 0:
+                        disturbance = disturbance + self.torque_noise_std * rng.standard_normal(n)
+                    applied_log[i] = apply(tau, disturbance)
+                    physics_step()
+        except ValueError as exc:
+            if np.shape(tau) != (n,):
+                raise ValueError(f"the controller returned a torque of shape {np.shape(tau)}; expected ({n},)") from exc
+            raise
+        # The first step of an episode has no previous torque: its variation starts at τ(0).
+        applied_log[0] = applied_log[1] if self._tau_prev is None else self._tau_prev
         # A non-finite controller output shows here (and in the state below), not as a per-step check.
         tv = float(np.abs(np.diff(applied_log, axis=0)).sum())
+        saturation = float(np.mean(np.any(np.abs(applied_log[1:]) >= self.effort, axis=1)))
         tau_prev = applied_log[-1].copy()
         unstable = not np.isfinite(tv)
         self._tau_prev = tau_prev
@@ -254,14 +281,15 @@ class JointTrackingEnv(gym.Env):
         error = rq[end] - q
         if unstable:
             obs = self._last_obs.copy()
-            reward = -self.error_weight * 10.0
+            reward = -self.unstable_penalty
             error = np.where(np.isfinite(error), error, np.inf)
         else:
             obs = self._observation(q, qd, end)
-            reward = -self.error_weight * float(error @ error) / self.n - self.torque_weight * float(np.sum((tau_prev / self.effort) ** 2)) / self.n
+            reward = (-self.error_weight * float(np.sqrt(error @ error / self.n)) / self.error_scale
+                      - self.action_weight * float(action @ action) / self.n)
         self._unstable = unstable
         truncated = unstable or self._step_count >= self.episode_steps
-        info = {"tracking_error": error, "torque": tau_prev.copy(), "torque_variation": tv,
+        info = {"tracking_error": error, "torque": tau_prev.copy(), "torque_variation": tv, "saturation": saturation,
                 "time": self._step_count * self.control_dt, "unstable": unstable}
         return obs, float(reward), False, truncated, info
 

@@ -12,6 +12,11 @@ import pybullet as pb
 RENDER_MODES = (None, "rgb_array", "human")
 
 
+def display_available() -> bool:
+    """Whether PyBullet's GUI can open: on Linux it needs an X display (DISPLAY)."""
+    return not (sys.platform.startswith("linux") and not os.environ.get("DISPLAY"))
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     """Physics settings. `dt` is the physics step (s); 1 kHz by default."""
@@ -31,7 +36,7 @@ class World:
         self.config = config
         self.dt = config.dt
         self.render_mode = render_mode
-        if render_mode == "human" and os.name == "posix" and sys.platform != "darwin" and not os.environ.get("DISPLAY"):
+        if render_mode == "human" and not display_available():
             # PyBullet's GUI would exit the whole process on "cannot connect to X server".
             raise RuntimeError("render_mode='human' needs a display (DISPLAY is not set); use render_mode='rgb_array'")
         self.client = pb.connect(pb.GUI if render_mode == "human" else pb.DIRECT)
