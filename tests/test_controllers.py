@@ -348,3 +348,17 @@ def test_pd_gravity_regulation(robot):
     assert max_error[0] > 0.1  # it did start away from the set-point
     late = times >= 3.0 - 1e-9
     assert late.any() and max_error[late].max() <= 1e-3, f"{robot}: max |error| after 3 s = {max_error[late].max():.3g} rad"
+
+
+def test_computed_torque_error_is_first_order_in_dt():
+    """With an exact model the only error left is the zero-order hold of τ over a physics step: halving
+    dt halves it. A model that did not describe the plant would leave an error that does not shrink."""
+    import importlib.util
+    import os
+
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts", "dt_sweep.py")
+    spec = importlib.util.spec_from_file_location("dt_sweep", path)
+    sweep = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sweep)
+    coarse, fine = sweep.rms_error(1e-3, seconds=2.0), sweep.rms_error(5e-4, seconds=2.0)
+    assert 1.8 < coarse / fine < 2.2, (coarse, fine)
