@@ -1,6 +1,8 @@
 """Print the README's result tables (markdown) from runs/evaluate/results.json and runs/bench/bench.json.
 
-Usage: robot-envs evaluate && for i in 1 2 3 4 5; do robot-envs bench --out runs/bench_$i; done && python scripts/readme_tables.py
+Usage: robot-envs evaluate && for i in 1 2 3 4 5; do robot-envs bench --out runs/bench_$i; done &&
+       python scripts/readme_tables.py [--write README.md]
+With --write, the tables between the README's `<!-- results|bars|bench:begin/end -->` markers are replaced.
 """
 
 from __future__ import annotations
@@ -75,9 +77,20 @@ def main() -> int:
     worst = max(runs, key=lambda r: r[1]["ratio_env_to_bare"])[1] if runs else None
     if worst and any(r[1].get("ratio_ours_to_panda_gym") for r in runs):
         worst = dict(worst, ratio_ours_to_panda_gym=min(r[1]["ratio_ours_to_panda_gym"] for r in runs if r[1].get("ratio_ours_to_panda_gym")))
-    print("## results\n" + results_table(rows) + "\n\n## bars\n" + bars_table(rows, worst))
+    tables = {"results": results_table(rows), "bars": bars_table(rows, worst)}
     if runs:
-        print("\n## bench\n" + bench_table(runs))
+        tables["bench"] = bench_table(runs)
+    if len(sys.argv) == 3 and sys.argv[1] == "--write":
+        path = sys.argv[2]
+        text = open(path).read()
+        for name, table in tables.items():
+            begin, end = f"<!-- {name}:begin -->\n", f"<!-- {name}:end -->"
+            a, b = text.index(begin) + len(begin), text.index(end)
+            text = text[:a] + table + "\n" + text[b:]
+        open(path, "w").write(text)
+        print(f"wrote {', '.join(tables)} into {path}")
+    else:
+        print("\n\n".join(f"## {name}\n{table}" for name, table in tables.items()))
     return 0
 
 

@@ -236,20 +236,22 @@ class JointTrackingEnv(gym.Env):
         ctrl, n, dt = self.controller, self.n, self.physics_dt
         state, apply, physics_step = self.robot.state, self.robot.apply_torque, self.world.step
         k0 = self._step_count * self.frame_skip
-        applied_log = self._applied
+        applied = [self._tau_prev]
+        log = applied.append
         rq, rqd, rqdd = self._ref_q, self._ref_qd, self._ref_qdd
         noisy = self.encoder_noise_std > 0 or self.velocity_noise_std > 0 or self.torque_noise_std > 0 or np.any(self.viscous > 0)
+        tau = None
         try:
             if not noisy:
                 # The common case, kept free of per-step branches but one: it is most of an env step's time.
-                for i, k in enumerate(range(k0, k0 + self.frame_skip), 1):
+                for k in range(k0, k0 + self.frame_skip):
                     q, qd = state()
                     tau = command if ctrl is None else ctrl(JointState(q, qd, k * dt), JointReference(rq[k], rqd[k], rqdd[k]), command)
-                    applied_log[i] = apply(tau)
+                    log(apply(tau))
                     physics_step()
             else:
                 rng = self.np_random
-                for i, k in enumerate(range(k0, k0 + self.frame_skip), 1):
+                for k in range(k0, k0 + self.frame_skip):
                     q, qd = state()
                     if ctrl is None:
                         tau = command
@@ -260,14 +262,16 @@ class JointTrackingEnv(gym.Env):
                     disturbance = -self.viscous * qd
                     if self.torque_noise_std > 0:
                         disturbance = disturbance + self.torque_noise_std * rng.standard_normal(n)
-                    applied_log[i] = apply(tau, disturbance)
+                    log(apply(tau, disturbance))
                     physics_step()
         except ValueError as exc:
-            if np.shape(tau) != (n,):
+            if tau is not None and np.shape(tau) != (n,):
                 raise ValueError(f"the controller returned a torque of shape {np.shape(tau)}; expected ({n},)") from exc
             raise
         # The first step of an episode has no previous torque: its variation starts at τ(0).
-        applied_log[0] = applied_log[1] if self._tau_prev is None else self._tau_prev
+        if applied[0] is None:
+            applied[0] = applied[1]
+        self._applied = applied_log = np.array(applied)
         # A non-finite controller output shows here (and in the state below), not as a per-step check.
         tv = float(np.abs(np.diff(applied_log, axis=0)).sum())
         saturation = float(np.mean(np.any(np.abs(applied_log[1:]) >= self.effort, axis=1)))

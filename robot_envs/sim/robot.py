@@ -82,8 +82,8 @@ class Robot:
     # -- state -------------------------------------------------------------------------------------
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q, q̇) over the movable joints, in URDF order."""
-        states = self._get_states(self.body, self.joint_indices, physicsClientId=self._cid)
-        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+        q, qd, _, _ = zip(*self._get_states(self.body, self.joint_indices, physicsClientId=self._cid))
+        return np.array(q), np.array(qd)
 
     def set_state(self, q: np.ndarray, qd: np.ndarray) -> None:
         for j, qj, vj in zip(self.joint_indices, q, qd):
