@@ -85,3 +85,16 @@ def test_ci_runs_the_readme_test_command():
     assert command.startswith("python3 -m venv .venv") and "torch==2.13.0" in command and "pytest" in command
     readme = open(os.path.join(ROOT, "README.md")).read()
     assert command in readme
+
+
+def test_robot_envs_does_not_import_baselines_or_agents_until_a_controller_is_named():
+    code = (
+        "import sys, numpy as np, gymnasium as gym, robot_envs; "
+        "env = gym.make('robot_envs/JointTracking-v0'); env.reset(seed=0); env.step(np.zeros(7, dtype=np.float32)); "
+        "assert 'baselines' not in sys.modules and 'agents' not in sys.modules and 'torch' not in sys.modules, "
+        "[m for m in ('baselines', 'agents', 'torch') if m in sys.modules]; "
+        "env = gym.make('robot_envs/JointTracking-v0', controller='pd_gravity'); "
+        "assert 'baselines.joint' in sys.modules"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
