@@ -285,3 +285,37 @@ def test_robot_rejects_non_serial_urdfs(world, tmp_path, case):
                            [joint("ja", "revolute", "base", "a"), joint("jb", "revolute", "base", "b")])
     with pytest.raises(urdf.URDFError):
         Robot(world, path)
+
+
+# -- wrist force/torque sensing --------------------------------------------------------------------
+def test_wrench_sensor_holds_up_the_hand_at_rest(world):
+    """At rest under gravity compensation, the wrench across panda_hand_joint is the static load of the
+    hand and fingers: f = −m g (up), moment about the hand frame origin = (c − o) × f."""
+    robot = Robot(world, robot_spec("panda").urdf_path)
+    inertials = robot.inertials()
+    model = RobotModel.from_urdf("panda", inertials=inertials)
+    robot.enable_wrench_sensor("panda_hand_joint")
+    subtree = ["panda_hand", "panda_leftfinger", "panda_rightfinger", "panda_grasptarget"]
+    for q in (model.home, np.zeros(robot.dof), np.array([0.3, 0.2, -0.4, -1.5, 0.6, 1.8, -0.7])):
+        robot.set_state(q, np.zeros(robot.dof))
+        robot.apply_torque(model.gravity(q))
+        world.step()
+        force, moment = robot.wrench("panda_hand_joint")
+        mass, first_moment = 0.0, np.zeros(3)
+        for link in subtree:
+            p, rot = robot.link_pose(link)
+            mass += inertials[link].mass
+            first_moment += inertials[link].mass * (p + rot @ np.array(inertials[link].com))
+        origin, _ = robot.link_pose("panda_hand")
+        expected_f = np.array([0.0, 0.0, 9.81 * mass])
+        np.testing.assert_allclose(force, expected_f, atol=1e-3)
+        np.testing.assert_allclose(moment, np.cross(first_moment / mass - origin, expected_f), atol=1e-4)
+    assert mass == pytest.approx(0.76)
+
+
+def test_wrench_sensor_bad_names(world):
+    robot = Robot(world, robot_spec("panda").urdf_path)
+    with pytest.raises(ValueError, match="panda_hand_joint"):
+        robot.enable_wrench_sensor("panda_hand_jont")
+    with pytest.raises(ValueError, match="enable_wrench_sensor"):
+        robot.wrench("panda_hand_joint")

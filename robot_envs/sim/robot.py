@@ -48,6 +48,8 @@ class Robot:
         infos = [pb.getJointInfo(self.body, j, physicsClientId=cid) for j in range(n_links)]
         self.link_index = {info[12].decode(): j for j, info in enumerate(infos)}
         self.link_index[pb.getBodyInfo(self.body, physicsClientId=cid)[0].decode()] = -1
+        self.joint_index = {info[1].decode(): j for j, info in enumerate(infos)}
+        self._sensors: set[int] = set()
         by_name = {info[1].decode(): info for info in infos}
         self.joint_indices = [by_name[name][0] for name in self.joint_names]
         self.dof = len(self.joint_indices)
@@ -141,6 +143,33 @@ class Robot:
         rl = np.array(pb.getMatrixFromQuaternion(local_orn)).reshape(3, 3)
         rot = rc @ rl.T
         return np.array(com_pos) - rot @ np.array(local_pos), rot
+
+    # -- force/torque sensing ----------------------------------------------------------------------
+    def enable_wrench_sensor(self, joint: str) -> None:
+        """Measure the wrench across a joint (typically the fixed wrist joint before a tool)."""
+        if joint not in self.joint_index:
+            raise ValueError(f"unknown joint '{joint}'; joints: {', '.join(self.joint_index)}")
+        index = self.joint_index[joint]
+        pb.enableJointForceTorqueSensor(self.body, index, True, physicsClientId=self._cid)
+        self._sensors.add(index)
+
+    def wrench(self, joint: str) -> tuple[np.ndarray, np.ndarray]:
+        """(f, μ): the force (N) and moment (N·m) the parent side applies to the child side across `joint`,
+        in world axes, the moment about the child link frame's origin. At rest it holds the child subtree
+        up: f = −m g.
+
+        PyBullet reports the reaction in the child's inertial frame, moment about its centre of mass;
+        here f = R_c f_c and μ = R_c μ_c + (p_c − p_o) × f."""
+        index = self.joint_index.get(joint)
+        if index not in self._sensors:
+            raise ValueError(f"no wrench sensor on joint '{joint}'; call enable_wrench_sensor('{joint}') first")
+        reaction = np.array(pb.getJointState(self.body, index, physicsClientId=self._cid)[2], dtype=float)
+        s = pb.getLinkState(self.body, index, computeForwardKinematics=True, physicsClientId=self._cid)
+        rc = np.array(pb.getMatrixFromQuaternion(s[1])).reshape(3, 3)
+        origin, _ = self.link_pose(next(name for name, i in self.link_index.items() if i == index))
+        force = rc @ reaction[:3]
+        moment = rc @ reaction[3:] + np.cross(np.array(s[0]) - origin, force)
+        return force, moment
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """PyBullet's own inverse dynamics (for cross-checks)."""
