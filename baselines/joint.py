@@ -20,14 +20,10 @@ from robot_envs.control import JointReference, JointState, build_config, per_joi
 Vector = Optional[Sequence[float]]
 
 
-def _vector(value, n: int, name: str) -> np.ndarray:
-    return per_joint(value, n, f"gain '{name}'")
-
-
 @dataclass(frozen=True)
 class PDGains:
-    """omega_n (rad/s), zeta: the closed-loop spec (default: the robot's, baselines.gains.ROBOT_SPECS); kp (N·m/rad), kd (N·m·s/rad): explicit per-joint
-    torque-level gains that override the spec."""
+    """omega_n (rad/s), zeta: the closed-loop spec (default: the robot's, baselines.gains.ROBOT_SPECS);
+    kp (N·m/rad), kd (N·m·s/rad): explicit per-joint torque-level gains that override the spec."""
 
     omega_n: Optional[float] = None
     zeta: Optional[float] = None
@@ -49,7 +45,6 @@ class _JointController:
         self.n = model.nq
         #: b = diag B(q₀), the inertia each joint sees at the nominal posture (kg·m²).
         self.b = np.diag(model.inertia_matrix(model.home)).copy()
-        self._pin = (model.pin_model, model.data)
         self._model, self._data, self._rnea = model.pin_model, model.data, pin.rnea
         self.setup()
         self.reset()
@@ -67,11 +62,14 @@ class _JointController:
         tau = self.torque(state, reference)
         return tau if residual is None else tau + residual
 
+    def _gain(self, name: str, derived: np.ndarray) -> np.ndarray:
+        """The gain the user gave in `name` (scalar or per joint), else the one derived from the spec."""
+        value = getattr(self.gains, name)
+        return derived if value is None else per_joint(value, self.n, f"gain '{name}'")
+
     def _torque_pd(self) -> tuple[np.ndarray, np.ndarray]:
         kp, kd = G.pd(self.spec, self.b)
-        g = self.gains
-        return (_vector(g.kp, self.n, "kp") if g.kp is not None else kp,
-                _vector(g.kd, self.n, "kd") if g.kd is not None else kd)
+        return self._gain("kp", kp), self._gain("kd", kd)
 
 
 @dataclass(frozen=True)
@@ -92,10 +90,7 @@ class PID(_JointController):
 
     def setup(self):
         kp, ki, kd = G.pid(self.spec, self.b)
-        g = self.gains
-        self.kp = _vector(g.kp, self.n, "kp") if g.kp is not None else kp
-        self.ki = _vector(g.ki, self.n, "ki") if g.ki is not None else ki
-        self.kd = _vector(g.kd, self.n, "kd") if g.kd is not None else kd
+        self.kp, self.ki, self.kd = self._gain("kp", kp), self._gain("ki", ki), self._gain("kd", kd)
 
     def reset(self):
         self.integral = np.zeros(self.n)
@@ -126,10 +121,7 @@ class PICascade(_JointController):
 
     def setup(self):
         kp, kv, ki = G.pi_cascade(self.spec, self.b)
-        g = self.gains
-        self.kp = _vector(g.kp, self.n, "kp") if g.kp is not None else kp
-        self.kv = _vector(g.kv, self.n, "kv") if g.kv is not None else kv
-        self.ki = _vector(g.ki, self.n, "ki") if g.ki is not None else ki
+        self.kp, self.kv, self.ki = self._gain("kp", kp), self._gain("kv", kv), self._gain("ki", ki)
 
     def reset(self):
         self.integral = np.zeros(self.n)
@@ -148,8 +140,7 @@ class FeedforwardCompensation(_JointController):
         self.kp, self.kd = self._torque_pd()
 
     def torque(self, state, ref):
-        model, data = self._pin
-        return pin.rnea(model, data, ref.q, ref.qd, ref.qdd) + self.kp * (ref.q - state.q) + self.kd * (ref.qd - state.qd)
+        return self._rnea(self._model, self._data, ref.q, ref.qd, ref.qdd) + self.kp * (ref.q - state.q) + self.kd * (ref.qd - state.qd)
 
 
 class PDGravity(_JointController):
@@ -160,8 +151,7 @@ class PDGravity(_JointController):
         self.kp, self.kd = self._torque_pd()
 
     def torque(self, state, ref):
-        model, data = self._pin
-        return pin.computeGeneralizedGravity(model, data, state.q) + self.kp * (ref.q - state.q) + self.kd * (ref.qd - state.qd)
+        return pin.computeGeneralizedGravity(self._model, self._data, state.q) + self.kp * (ref.q - state.q) + self.kd * (ref.qd - state.qd)
 
 
 @dataclass(frozen=True)
@@ -181,9 +171,7 @@ class ComputedTorque(_JointController):
 
     def setup(self):
         kp, kd = G.pd(self.spec, np.ones(self.n))
-        g = self.gains
-        self.kp = _vector(g.kp, self.n, "kp") if g.kp is not None else kp
-        self.kd = _vector(g.kd, self.n, "kd") if g.kd is not None else kd
+        self.kp, self.kd = self._gain("kp", kp), self._gain("kd", kd)
 
     def outer_loop(self, state, ref) -> np.ndarray:
         """y = q̄̈ + K_D q̃̇ + K_P q̃ (resolved acceleration)."""

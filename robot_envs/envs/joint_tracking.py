@@ -150,7 +150,7 @@ class JointTrackingEnv(gym.Env):
         except Exception:
             self.world.close()
             raise
-        self.spec_robot = plant.spec
+        self.robot_spec = plant.spec
         self.robot = plant.robot
         self.plant_model = plant.plant_model
         self.model = plant.model
