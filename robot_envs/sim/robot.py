@@ -25,7 +25,8 @@ _TORQUE = pb.TORQUE_CONTROL
 
 @dataclass(frozen=True)
 class RobotLimits:
-    """Joint limits read from the URDF: position (rad or m), velocity (rad/s), effort (N·m or N)."""
+    """Joint limits read from the URDF: position (rad or m; ±inf for continuous joints), velocity (rad/s; inf
+    where the URDF gives none), effort (N·m or N)."""
 
     lower: np.ndarray
     upper: np.ndarray
@@ -34,6 +35,8 @@ class RobotLimits:
 
 
 class Robot:
+    """One fixed-base serial arm loaded in a World: state, torque, limits, link poses, wrench sensing."""
+
     def __init__(self, world: World, urdf_path: str, base_position=(0.0, 0.0, 0.0)):
         self.world = world
         self.urdf_path = urdf_path
@@ -59,10 +62,13 @@ class Robot:
         # PyBullet reports lower > upper for continuous joints (no limit).
         unlimited = lower > upper
         lower[unlimited], upper[unlimited] = -np.inf, np.inf
+        velocity = np.array([by_name[n][11] for n in self.joint_names], dtype=float)
+        # A URDF may leave the velocity limit out (PyBullet then reports 0): no limit, not a zero one.
+        velocity[velocity <= 0] = np.inf
         self.limits = RobotLimits(
             lower=lower,
             upper=upper,
-            velocity=np.array([by_name[n][11] for n in self.joint_names], dtype=float),
+            velocity=velocity,
             effort=np.array([by_name[n][10] for n in self.joint_names], dtype=float),
         )
         if len(movable) != self.dof:
