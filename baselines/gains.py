@@ -74,3 +74,12 @@ def pi_cascade(spec: Spec, b) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     kv = b * (2 * z + a) * w
     ki = b * a * w**3 / kp
     return np.full_like(b, kp), kv, ki
+
+
+def decentralized_damping_number(model, dt: float, spec: Spec, postures) -> float:
+    """max over the postures of dt·eig(B(q)⁻¹ K_D) with K_D = 2ζω_n diag B(q₀): the discrete-time stability
+    number of a torque-level decentralized loop at physics step dt (it must stay below 2; the defaults keep
+    it ≤ 1.5 along the default trajectories)."""
+    b = np.diag(model.inertia_matrix(model.home))
+    kd = 2.0 * spec.zeta * spec.omega_n * b
+    return float(max(np.linalg.eigvals(np.linalg.solve(model.inertia_matrix(q), np.diag(kd))).real.max() for q in postures) * dt)

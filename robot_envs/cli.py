@@ -20,7 +20,8 @@ def _csv(kind):
 def _evaluate(args) -> int:
     from robot_envs.evaluation import EvalConfig, evaluate
 
-    config = EvalConfig(episode_seconds=args.episode_seconds, out_dir=args.out, workers=args.workers, plot=not args.no_plot)
+    config = EvalConfig(episode_seconds=args.episode_seconds, out_dir=args.out, workers=args.workers, plot=not args.no_plot,
+                        omega_n=args.omega_n, zeta=args.zeta)
     for name in ("controllers", "robots", "cases", "seeds"):
         value = getattr(args, name)
         if value:
@@ -57,10 +58,19 @@ def _gains(args) -> int:
     from robot_envs.model import RobotModel
     from robot_envs.robots import ROBOT_NAMES
 
+    from baselines.gains import decentralized_damping_number, robot_spec
+    from robot_envs.trajectories import make_trajectory
+
     np.set_printoptions(precision=3, suppress=False, linewidth=150)
     for robot in args.robots or ROBOT_NAMES:
         model = RobotModel.from_urdf(robot)
-        print(f"## {robot}")
+        spec = robot_spec(model.name)
+        postures = np.concatenate([
+            make_trajectory("multisine", np.random.default_rng(seed), model.home, model.lower, model.upper, 10.0,
+                            velocity_limit=model.velocity_limit).sample(np.linspace(0.0, 10.0, 101))[0]
+            for seed in range(10)])
+        number = decentralized_damping_number(model, args.dt, spec, postures)
+        print(f"## {robot}  (max dt·eig(B(q)⁻¹K_D) of the decentralized loops along 10 default references: {number:.2f}; < 2 is stable)")
         for name in baselines.CONTROLLERS:
             ctrl = baselines.make(name, model, args.dt)
             spec = ctrl.spec
@@ -86,6 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--episode-seconds", type=float, default=10.0,
                     help="episode length for nominal and payload (payload is measured over the last half); regulation runs 3 s")
     ev.add_argument("--workers", type=int, default=2)
+    ev.add_argument("--omega-n", type=float, help="closed-loop ω_n (rad/s) for every controller (default: each robot's spec)")
+    ev.add_argument("--zeta", type=float, help="closed-loop ζ for every controller (default: each robot's spec)")
     ev.add_argument("--out", default="runs/evaluate")
     ev.add_argument("--no-plot", action="store_true")
     ev.set_defaults(func=_evaluate)

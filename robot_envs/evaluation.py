@@ -45,6 +45,9 @@ class EvalConfig:
     out_dir: str = "runs/evaluate"
     workers: int = 2
     plot: bool = True
+    #: Overrides of the closed-loop spec for every controller (None: each robot's default).
+    omega_n: float | None = None
+    zeta: float | None = None
 
 
 @dataclass
@@ -64,7 +67,8 @@ class EpisodeResult:
     trace_error: list = field(default_factory=list, repr=False)
 
 
-def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, episode_seconds: float) -> EpisodeResult:
+def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, episode_seconds: float,
+                spec_overrides: dict | None = None) -> EpisodeResult:
     import gymnasium as gym
 
     import robot_envs  # noqa: F401  (registers the envs in a worker process)
@@ -72,7 +76,8 @@ def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, 
     spec = CASES[case]
     kwargs = {"episode_seconds": episode_seconds, **spec["env"]}
     window = spec["window"] * kwargs["episode_seconds"]
-    env = gym.make(env_id, robot=robot, controller=controller, disable_env_checker=True, **kwargs)
+    env = gym.make(env_id, robot=robot, controller=controller, controller_kwargs=spec_overrides or None,
+                   disable_env_checker=True, **kwargs)
     try:
         env.reset(seed=seed, options=spec["options"])
         zero = np.zeros(env.action_space.shape, dtype=np.float32)
@@ -195,7 +200,8 @@ def evaluate(config: EvalConfig = EvalConfig(), echo=print) -> list[dict]:
     bad_cases = [c for c in config.cases if c not in CASES]
     if bad_cases:
         raise ValueError(f"unknown case(s) {bad_cases}; choose from: {', '.join(CASES)}")
-    jobs = [(config.env_id, c, robot, case, seed, config.episode_seconds)
+    overrides = {k: v for k, v in (("omega_n", config.omega_n), ("zeta", config.zeta)) if v is not None}
+    jobs = [(config.env_id, c, robot, case, seed, config.episode_seconds, overrides)
             for robot in config.robots for case in config.cases for c in controllers for seed in config.seeds]
     echo(f"evaluate: {len(jobs)} episodes ({len(controllers)} controllers × {len(config.robots)} robots × "
          f"{len(config.cases)} cases × {len(config.seeds)} seeds) on {config.workers} worker(s)")

@@ -362,3 +362,21 @@ def test_computed_torque_error_is_first_order_in_dt():
     spec.loader.exec_module(sweep)
     coarse, fine = sweep.rms_error(1e-3, seconds=2.0), sweep.rms_error(5e-4, seconds=2.0)
     assert 1.8 < coarse / fine < 2.2, (coarse, fine)
+
+
+@pytest.mark.parametrize("robot", ROBOT_NAMES)
+def test_default_spec_keeps_decentralized_loops_discrete_stable(robot):
+    """The documented reason for each robot's ω_n: dt·eig(B(q)⁻¹K_D) ≤ 1.5 along default references."""
+    from baselines.gains import decentralized_damping_number, robot_spec
+    from robot_envs.model import RobotModel
+    from robot_envs.trajectories import make_trajectory
+
+    model = RobotModel.from_urdf(robot)
+    postures = np.concatenate([
+        make_trajectory("multisine", np.random.default_rng(seed), model.home, model.lower, model.upper, 10.0,
+                        velocity_limit=model.velocity_limit).sample(np.linspace(0.0, 10.0, 101))[0]
+        for seed in range(5)])
+    assert decentralized_damping_number(model, 1e-3, robot_spec(model.name), postures) <= 1.5
+    if robot == "panda":
+        # ...and the reason it is not 20: there the number passes 2, the discrete stability limit.
+        assert decentralized_damping_number(model, 1e-3, robot_spec("panda", omega_n=20.0), postures) > 2.0
