@@ -83,3 +83,14 @@ def decentralized_damping_number(model, dt: float, spec: Spec, postures) -> floa
     b = np.diag(model.inertia_matrix(model.home))
     kd = 2.0 * spec.zeta * spec.omega_n * b
     return float(max(np.linalg.eigvals(np.linalg.solve(model.inertia_matrix(q), np.diag(kd))).real.max() for q in postures) * dt)
+
+
+def reference_postures(model, seeds=range(10), samples: int = 101) -> np.ndarray:
+    """Postures visited by the default JointTracking references (multisine, 10 s) for the given seeds."""
+    from robot_envs.trajectories import make_trajectory
+
+    t = np.linspace(0.0, 10.0, samples)
+    return np.concatenate([
+        make_trajectory("multisine", np.random.default_rng(seed), model.home, model.lower, model.upper, 10.0,
+                        velocity_limit=model.velocity_limit).sample(t)[0]
+        for seed in seeds])

@@ -58,18 +58,13 @@ def _gains(args) -> int:
     from robot_envs.model import RobotModel
     from robot_envs.robots import ROBOT_NAMES
 
-    from baselines.gains import decentralized_damping_number, robot_spec
-    from robot_envs.trajectories import make_trajectory
+    from baselines.gains import decentralized_damping_number, reference_postures, robot_spec
 
     np.set_printoptions(precision=3, suppress=False, linewidth=150)
     for robot in args.robots or ROBOT_NAMES:
         model = RobotModel.from_urdf(robot)
         spec = robot_spec(model.name)
-        postures = np.concatenate([
-            make_trajectory("multisine", np.random.default_rng(seed), model.home, model.lower, model.upper, 10.0,
-                            velocity_limit=model.velocity_limit).sample(np.linspace(0.0, 10.0, 101))[0]
-            for seed in range(10)])
-        number = decentralized_damping_number(model, args.dt, spec, postures)
+        number = decentralized_damping_number(model, args.dt, spec, reference_postures(model))
         print(f"## {robot}  (max dt·eig(B(q)⁻¹K_D) of the decentralized loops along 10 default references: {number:.2f}; < 2 is stable)")
         for name in baselines.CONTROLLERS:
             ctrl = baselines.make(name, model, args.dt)

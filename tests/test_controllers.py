@@ -367,15 +367,11 @@ def test_computed_torque_error_is_first_order_in_dt():
 @pytest.mark.parametrize("robot", ROBOT_NAMES)
 def test_default_spec_keeps_decentralized_loops_discrete_stable(robot):
     """The documented reason for each robot's ω_n: dt·eig(B(q)⁻¹K_D) ≤ 1.5 along default references."""
-    from baselines.gains import decentralized_damping_number, robot_spec
+    from baselines.gains import decentralized_damping_number, reference_postures, robot_spec
     from robot_envs.model import RobotModel
-    from robot_envs.trajectories import make_trajectory
 
     model = RobotModel.from_urdf(robot)
-    postures = np.concatenate([
-        make_trajectory("multisine", np.random.default_rng(seed), model.home, model.lower, model.upper, 10.0,
-                        velocity_limit=model.velocity_limit).sample(np.linspace(0.0, 10.0, 101))[0]
-        for seed in range(5)])
+    postures = reference_postures(model, seeds=range(5))
     assert decentralized_damping_number(model, 1e-3, robot_spec(model.name), postures) <= 1.5
     if robot == "panda":
         # ...and the reason it is not 20: there the number passes 2, the discrete stability limit.
