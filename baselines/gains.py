@@ -26,7 +26,7 @@ class Spec:
             raise ValueError(f"omega_n and zeta must be > 0, got omega_n={self.omega_n}, zeta={self.zeta}")
 
 
-#: Default spec per robot. ω_n is the largest round value for which torque-level gains from diag B(q₀)
+#: Default spec per robot. ω_n is the largest round value up to 20 rad/s for which torque-level gains from diag B(q₀)
 #: stay discrete-stable at 1 kHz along the default trajectories: max dt·eig(B(q)⁻¹ K_D) ≤ 1.5 (the
 #: Panda's joints 1 and 3 align at q₂ = 0, where B(q)⁻¹ is 60× larger than diag B(q₀)⁻¹ in one
 #: direction). `robot-envs gains` prints the resulting gains; a URDF given by path gets the
@@ -35,6 +35,7 @@ ROBOT_SPECS = {
     "panda": Spec(12.0, 1.0),
     "kuka_iiwa": Spec(15.0, 1.0),
     "panda_pybullet_data": Spec(20.0, 1.0),
+    "ur5": Spec(20.0, 1.0),
 }
 FALLBACK_SPEC = Spec(10.0, 1.0)
 

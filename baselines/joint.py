@@ -245,12 +245,14 @@ class RobustInverseDynamics(ComputedTorque):
 class AdaptiveGains:
     """omega_n (rad/s), zeta: spec (Λ = ω_n, K_D = (2ζ−1)ω_n b: both error poles at ω_n when ζ = 1);
     adaptation_rate γ and normalization ν: K_π⁻¹ = γ I / (1 + ‖Y‖²_F / ν²); normalization=None gives the
-    notes' constant K_π⁻¹ = γ I."""
+    notes' constant K_π⁻¹ = γ I; freeze_on_saturation: no update while the commanded τ exceeds an effort
+    limit (the plant does not feel that τ, so adapting to it winds the estimate up)."""
 
     omega_n: Optional[float] = None
     zeta: Optional[float] = None
     adaptation_rate: float = 10.0
     normalization: Optional[float] = 10.0
+    freeze_on_saturation: bool = True
 
 
 class AdaptiveInverseDynamics(_JointController):
@@ -261,7 +263,9 @@ class AdaptiveInverseDynamics(_JointController):
     law of Ioannou & Sun, Robust Adaptive Control, ch. 8). At 1 kHz a constant γI large enough to learn a
     2 kg payload in seconds drives the light wrist links' inertia estimates through zero within one env step
     after a 0.2 rad step error (B̂ indefinite, divergence); the normalization bounds the per-step update
-    where ‖Y‖ is large and leaves smooth tracking, where ‖Y‖ ≲ ν, at the notes' law."""
+    where ‖Y‖ is large and leaves smooth tracking, where ‖Y‖ ≲ ν, at the notes' law. Second departure: the
+    update is frozen while the commanded torque exceeds an effort limit (the UR5 after a 0.2 rad step error
+    saturates for 0.4 s, and adapting to torques the plant never received drove the error to 0.78 rad)."""
 
     Gains = AdaptiveGains
 
@@ -277,6 +281,7 @@ class AdaptiveInverseDynamics(_JointController):
         self.nu = nu
         self.inv_nu2 = 0.0 if nu is None else 1.0 / nu**2
         self.pi0 = self.model.parameters()
+        self.effort = np.where(np.isfinite(self.model.effort_limit) & (self.model.effort_limit > 0), self.model.effort_limit, np.inf)
 
     def reset(self):
         self.pi_hat = self.pi0.copy()
@@ -288,5 +293,6 @@ class AdaptiveInverseDynamics(_JointController):
         sigma = ed + self.lam * e
         y = self.model.slotine_li_regressor(state.q, state.qd, qd_r, qdd_r)
         tau = y @ self.pi_hat + self.kd * sigma
-        self.pi_hat += (self.gamma * self.dt / (1.0 + self.inv_nu2 * float(np.sum(y * y)))) * (y.T @ sigma)
+        if not (self.gains.freeze_on_saturation and np.any(np.abs(tau) > self.effort)):
+            self.pi_hat += (self.gamma * self.dt / (1.0 + self.inv_nu2 * float(np.sum(y * y)))) * (y.T @ sigma)
         return tau

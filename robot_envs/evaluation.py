@@ -37,7 +37,7 @@ SETTLE_TOLERANCE = 1e-3
 @dataclass
 class EvalConfig:
     controllers: tuple[str, ...] = ()
-    robots: tuple[str, ...] = ("panda", "kuka_iiwa", "panda_pybullet_data")
+    robots: tuple[str, ...] = ("panda", "kuka_iiwa", "panda_pybullet_data")  # the built-in robots; ur5 by --robots
     cases: tuple[str, ...] = ("nominal", "payload", "regulation")
     seeds: tuple[int, ...] = (0, 1, 2)
     episode_seconds: float = 10.0

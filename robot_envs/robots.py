@@ -5,12 +5,14 @@
 | `panda`               | pybullet_data Panda, fingers fixed, inertials of Gaz et al. 2019 | 7 | `panda_grasptarget` |
 | `panda_pybullet_data` | pybullet_data Panda, fingers fixed, its placeholder inertials    | 7 | `panda_grasptarget` |
 | `kuka_iiwa`           | pybullet_data `kuka_iiwa/model.urdf`                   | 7   | `lbr_iiwa_link_7`   |
+| `ur5`                 | example-robot-data `ur5_robot.urdf` (optional extra `robots`) | 6 | `tool0`   |
 | a path to a `.urdf`   | the file as it is                                      | any | the tip link        |
 """
 
 from __future__ import annotations
 
 import os
+import sysconfig
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -59,13 +61,34 @@ def _kuka_urdf() -> str:
     return os.path.join(pybullet_data.getDataPath(), "kuka_iiwa", "model.urdf")
 
 
+def example_robot_data_root() -> str | None:
+    """Where the optional `example-robot-data` package keeps its robots (a cmeel prefix), if installed."""
+    root = os.path.join(sysconfig.get_paths()["purelib"], "cmeel.prefix", "share", "example-robot-data", "robots")
+    return root if os.path.isdir(root) else None
+
+
+def _ur5_urdf() -> str:
+    root = example_robot_data_root()
+    if root is None:
+        raise ValueError("robot 'ur5' needs the optional extra: pip install 'robot-envs[robots]' (example-robot-data)")
+    tree = urdf.parse(os.path.join(root, "ur_description", "urdf", "ur5_robot.urdf"))
+    for mesh in tree.getroot().iter("mesh"):
+        name = mesh.get("filename").replace("package://example-robot-data/robots/", root + "/")
+        # PyBullet reads no COLLADA: show the collision meshes (STL) as visuals too.
+        mesh.set("filename", name.replace("/visual/", "/collision/").replace(".dae", ".stl"))
+    return urdf.write_cached(tree, "ur5")
+
+
 _BUILDERS = {
     "panda": (lambda: _panda_urdf(True), "panda_grasptarget", (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)),
     "panda_pybullet_data": (lambda: _panda_urdf(False), "panda_grasptarget", (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)),
     "kuka_iiwa": (_kuka_urdf, "lbr_iiwa_link_7", (0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0)),
+    "ur5": (_ur5_urdf, "tool0", (0.0, -1.571, 1.571, -1.571, -1.571, 0.0)),
 }
 
-ROBOT_NAMES = tuple(_BUILDERS)
+OPTIONAL_ROBOTS = ("ur5",)
+#: The robots usable here: the built-in ones, and the optional ones whose package is installed.
+ROBOT_NAMES = tuple(name for name in _BUILDERS if name not in OPTIONAL_ROBOTS or example_robot_data_root() is not None)
 
 
 @lru_cache(maxsize=None)

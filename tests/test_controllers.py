@@ -376,3 +376,26 @@ def test_default_spec_keeps_decentralized_loops_discrete_stable(robot):
     if robot == "panda":
         # ...and the reason it is not 20: there the number passes 2, the discrete stability limit.
         assert decentralized_damping_number(model, 1e-3, robot_spec("panda", omega_n=20.0), postures) > 2.0
+
+
+@pytest.mark.parametrize("robot", ROBOT_NAMES)
+def test_adaptive_recovers_from_a_step_error_without_winding_up(robot):
+    """A 0.2 rad step error saturates some arms' motors; adapting to torques the plant never received
+    once drove the UR5's error to 0.78 rad. The coupled Slotine–Li loop overshoots a little even with
+    exact parameters and no adaptation (0.26 rad on the Panda), so the bound is 1.5× the step; and the
+    error must settle."""
+    env = gym.make(ENV_ID, robot=robot, controller="adaptive", trajectory_kwargs={"amplitude": 0.0}, episode_seconds=3.0)
+    try:
+        env.reset(seed=0, options={"initial_error": 0.2})
+        worst, last = 0.0, None
+        while True:
+            _, _, _, truncated, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+            assert not info["unstable"]
+            last = np.abs(info["tracking_error"]).max()
+            worst = max(worst, last)
+            if truncated:
+                break
+    finally:
+        env.close()
+    assert worst <= 0.3, f"{robot}: the error grew to {worst:.3f} rad after a 0.2 rad step"
+    assert last <= 1e-2, f"{robot}: still {last:.3g} rad off after 3 s"

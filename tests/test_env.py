@@ -261,7 +261,7 @@ def test_residual_is_added_to_controller(env_factory):
 # -- bad input -----------------------------------------------------------------------------------------
 def test_unknown_robot():
     with pytest.raises(ValueError) as exc:
-        make(robot="ur5")
+        make(robot="ur6")
     for name in ROBOT_NAMES:
         assert name in str(exc.value)
 

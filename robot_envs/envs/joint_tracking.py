@@ -77,7 +77,7 @@ class JointTrackingEnv(gym.Env):
     ## Arguments
     | kwarg | default | meaning |
     |---|---|---|
-    | robot | "panda" | "panda", "panda_pybullet_data", "kuka_iiwa", or a path to a fixed-base serial-arm URDF |
+    | robot | "panda" | "panda", "panda_pybullet_data", "kuka_iiwa", "ur5" (optional extra), or a path to a fixed-base serial-arm URDF |
     | controller | None | a name (pid, pi_cascade, feedforward, pd_gravity, computed_torque, robust, adaptive), a class, or an object |
     | controller_kwargs | None | gains and options of the controller (unknown keys raise) |
     | trajectory | "multisine" | "multisine" or "quintic" |
