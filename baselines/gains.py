@@ -2,9 +2,11 @@
 
 Acceleration-level loops (inverse dynamics) use the spec directly; torque-level decentralized loops convert
 it through b = diag B(q₀), the inertia each joint sees at the nominal posture, so every controller aims at
-the same error dynamics s² + 2ζω_n s + ω_n². Loops with an integral action add a real pole at a·ω_n with
-a = 1/(2(ζ+1)) (a = ¼ at ζ = 1): the largest ratio for which the P/PI cascade has real gains, used for the
-PID as well so that the two place the same three poles.
+the same error dynamics s² + 2ζω_n s + ω_n² — exactly for the acceleration-level loops, and in the diagonal
+approximation B(q) ≈ diag B(q₀) for the torque-level ones (on a strongly coupled direct-drive arm such as the
+Panda their linearised poles spread well away from −ω_n). Loops with an integral action add a real pole at
+a·ω_n with a = 1/(2(ζ+1)) (a = ¼ at ζ = 1): for ζ ≤ 1 the largest ratio for which the P/PI cascade has real
+gains, used for the PID as well so that the two place the same three poles.
 """
 
 from __future__ import annotations
@@ -86,12 +88,16 @@ def decentralized_damping_number(model, dt: float, spec: Spec, postures) -> floa
     return float(max(np.linalg.eigvals(np.linalg.solve(model.inertia_matrix(q), np.diag(kd))).real.max() for q in postures) * dt)
 
 
-def reference_postures(model, seeds=range(10), samples: int = 101) -> np.ndarray:
-    """Postures visited by the default JointTracking references (multisine, 10 s) for the given seeds."""
+def reference_states(model, seeds=range(10), samples: int = 101) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(q̄, q̄̇, q̄̈) visited by the default JointTracking references (multisine, 10 s) for the given seeds."""
     from robot_envs.trajectories import make_trajectory
 
     t = np.linspace(0.0, 10.0, samples)
-    return np.concatenate([
-        make_trajectory("multisine", np.random.default_rng(seed), model.home, model.lower, model.upper, 10.0,
-                        velocity_limit=model.velocity_limit).sample(t)[0]
-        for seed in seeds])
+    parts = [make_trajectory("multisine", np.random.default_rng(seed), model.home, model.lower, model.upper, 10.0,
+                             velocity_limit=model.velocity_limit).sample(t) for seed in seeds]
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
+
+
+def reference_postures(model, seeds=range(10), samples: int = 101) -> np.ndarray:
+    """The postures q̄ of reference_states."""
+    return reference_states(model, seeds, samples)[0]

@@ -189,7 +189,8 @@ class ComputedTorque(_JointController):
 @dataclass(frozen=True)
 class RobustGains:
     """omega_n (rad/s), zeta: spec of the nominal loop; rho (rad/s²): bound on the uncertainty ‖η‖,
-    default sized from `uncertainty_payload` (kg, an unmodelled end-effector load) at q₀ with a 1.5 margin;
+    default rho_margin × the largest ‖η‖ along the default references for an unmodelled end-effector load
+    of `uncertainty_payload` kg (the margin covers η's growth off the reference, see _size_rho);
     layer_gain_dt: the gain inside the boundary layer times dt (sets ε; stability needs < 2);
     sliding_slope (1/s): P is chosen so that z ∝ q̃̇ + λq̃ with λ = sliding_slope (default ω_n)."""
 
@@ -197,6 +198,7 @@ class RobustGains:
     zeta: Optional[float] = None
     rho: Optional[float] = None
     uncertainty_payload: float = 3.0
+    rho_margin: float = 2.0
     layer_gain_dt: float = 0.2
     sliding_slope: Optional[float] = None
 
@@ -222,16 +224,30 @@ class RobustInverseDynamics(ComputedTorque):
         h = np.block([[np.zeros((n, n)), np.eye(n)], [-np.diag(self.kp), -np.diag(self.kd)]])
         self.Q = solve_continuous_lyapunov(h.T, -self.P)
         self.DtQ = self.Q[n:, :].copy()
-        if g.rho is not None:
-            self.rho = float(g.rho)
-        else:
-            loaded = self.model.perturbed(payload_mass=g.uncertainty_payload)
-            q0 = self.model.home
-            eta = np.linalg.solve(self.model.inertia_matrix(q0), loaded.gravity(q0) - self.model.gravity(q0))
-            self.rho = 1.5 * float(np.linalg.norm(eta))
+        if not g.rho_margin >= 1:
+            raise ValueError(f"rho_margin must be >= 1, got {g.rho_margin}")
+        self.alpha = float("nan")
+        self.rho = float(g.rho) if g.rho is not None else g.rho_margin * self._size_rho(g.uncertainty_payload)
         # Inside the layer w = (ρ/ε) z; its gain on q̃̇ is (ρ/ε)·q22, kept at layer_gain_dt/dt.
         q22 = float(np.max(np.diag(self.DtQ[:, n:])))
         self.eps = self.rho * q22 * self.dt / g.layer_gain_dt
+
+    def _size_rho(self, payload: float) -> float:
+        """max ‖η‖ over the default references' states for a plant carrying `payload` kg the model does not
+        know: on the reference (y = q̄̈) the notes' η = (I − B⁻¹B̂) q̄̈ + B⁻¹(n − n̂), B and n the loaded plant's.
+
+        Off the reference η also carries (I − B⁻¹B̂)(K_D q̃̇ + K_P q̃ + w); with a payload ‖I − B⁻¹B̂‖ exceeds 1
+        on the Panda and the iiwa, so the notes' sufficient condition (α < 1) cannot hold and no ρ is
+        guaranteed: the margin applied by the caller is a heuristic, not a bound."""
+        loaded = self.model.perturbed(payload_mass=payload)
+        worst, self.alpha = 0.0, 0.0
+        for q, qd, qdd in zip(*G.reference_states(self.model, seeds=range(3), samples=61)):
+            b_true = loaded.inertia_matrix(q)
+            mismatch = b_true @ qdd + loaded.nonlinear_effects(q, qd) - self.model.inverse_dynamics(q, qd, qdd)
+            worst = max(worst, float(np.linalg.norm(np.linalg.solve(b_true, mismatch))))
+            #: α = max ‖I − B⁻¹B̂‖₂ along the references: the notes' robust law needs α < 1.
+            self.alpha = max(self.alpha, float(np.linalg.norm(np.eye(self.n) - np.linalg.solve(b_true, self.model.inertia_matrix(q)), 2)))
+        return worst
 
     def outer_loop(self, state, ref):
         e, ed = ref.q - state.q, ref.qd - state.qd
@@ -286,13 +302,19 @@ class AdaptiveInverseDynamics(_JointController):
     def reset(self):
         self.pi_hat = self.pi0.copy()
 
-    def torque(self, state, ref):
-        e, ed = ref.q - state.q, ref.qd - state.qd
-        qd_r = ref.qd + self.lam * e
-        qdd_r = ref.qdd + self.lam * ed
+    def __call__(self, state, reference, residual=None):
+        e, ed = reference.q - state.q, reference.qd - state.qd
+        qd_r = reference.qd + self.lam * e
+        qdd_r = reference.qdd + self.lam * ed
         sigma = ed + self.lam * e
         y = self.model.slotine_li_regressor(state.q, state.qd, qd_r, qdd_r)
         tau = y @ self.pi_hat + self.kd * sigma
+        if residual is not None:
+            tau = tau + residual
+        # The saturation test is on the torque actually commanded, residual included.
         if not (self.gains.freeze_on_saturation and np.any(np.abs(tau) > self.effort)):
             self.pi_hat += (self.gamma * self.dt / (1.0 + self.inv_nu2 * float(np.sum(y * y)))) * (y.T @ sigma)
         return tau
+
+    def torque(self, state, ref):
+        return self(state, ref)

@@ -41,7 +41,7 @@ def _bench(args) -> int:
 def _gain_units(controller: str) -> dict[str, str]:
     """The gains `robot-envs gains` prints for a controller, with their units."""
     if controller in ("computed_torque", "robust"):
-        units = {"kp": "1/s²", "kd": "1/s", "rho": "rad/s²", "eps": "(units of z)"}
+        units = {"kp": "1/s²", "kd": "1/s", "rho": "rad/s²", "eps": "(units of z)", "alpha": "(max ‖I − B⁻¹B̂‖ with the sizing payload; the notes need < 1)"}
     elif controller == "pi_cascade":
         units = {"kp": "1/s", "kv": "N·m·s/rad", "ki": "N·m/rad"}
     elif controller == "adaptive":
@@ -65,7 +65,10 @@ def _gains(args) -> int:
         model = RobotModel.from_urdf(robot)
         spec = robot_spec(model.name)
         number = decentralized_damping_number(model, args.dt, spec, reference_postures(model))
-        print(f"## {robot}  (max dt·eig(B(q)⁻¹K_D) of the decentralized loops along 10 default references: {number:.2f}; < 2 is stable)")
+        b = np.diag(model.inertia_matrix(model.home))
+        coupling = np.linalg.eigvals(np.linalg.solve(model.inertia_matrix(model.home), np.diag(b))).real
+        print(f"## {robot}  (max dt·eig(B(q)⁻¹K_D) of the decentralized loops along 10 default references: {number:.2f}; < 2 is stable;"
+              f" eig(B(q₀)⁻¹ diag B(q₀)) from {coupling.min():.2f} to {coupling.max():.1f}: 1 would be decoupled)")
         for name in baselines.CONTROLLERS:
             ctrl = baselines.make(name, model, args.dt)
             spec = ctrl.spec

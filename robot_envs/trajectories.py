@@ -121,14 +121,16 @@ def _shape_multisine(traj: MultiSine, amplitude: np.ndarray, horizon: float, con
     min_peak_speed, never beyond max_speed_fraction of its velocity limit."""
     t = np.linspace(0.0, horizon, int(horizon * 200) + 1)
     centre0 = traj.centre
-    for _ in range(3):
+
+    def normalized(traj: MultiSine) -> MultiSine:
         dev = traj.sample(t)[0] - traj.centre
         hi, lo = dev.max(axis=0), dev.min(axis=0)
         half = 0.5 * (hi - lo)
         gain = np.where(half > 0, amplitude / np.maximum(half, 1e-12), 0.0)
-        amplitudes = traj.amplitudes * gain[:, None]
-        centre = centre0 - gain * 0.5 * (hi + lo)
-        traj = MultiSine(centre, amplitudes, traj.omegas, traj.phases)
+        return MultiSine(centre0 - gain * 0.5 * (hi + lo), traj.amplitudes * gain[:, None], traj.omegas, traj.phases)
+
+    for _ in range(5):
+        traj = normalized(traj)
         peak = np.abs(traj.sample(t)[1]).max(axis=0)
         need = np.where(amplitude > 0.2, config.min_peak_speed / np.maximum(peak, 1e-9), 1.0)
         scale = np.clip(need, 1.0, 3.0)
@@ -137,7 +139,8 @@ def _shape_multisine(traj: MultiSine, amplitude: np.ndarray, horizon: float, con
         if np.allclose(scale, 1.0, rtol=1e-3):
             break
         traj = MultiSine(traj.centre, traj.amplitudes, traj.omegas * scale[:, None], traj.phases)
-    return traj
+    # The swing is the promise: end on a normalization (a last time compression may have changed it).
+    return normalized(traj)
 
 
 def make_trajectory(kind: str, rng: np.random.Generator, home, lower, upper, duration: float,

@@ -399,3 +399,20 @@ def test_adaptive_recovers_from_a_step_error_without_winding_up(robot):
         env.close()
     assert worst <= 0.3, f"{robot}: the error grew to {worst:.3f} rad after a 0.2 rad step"
     assert last <= 1e-2, f"{robot}: still {last:.3g} rad off after 3 s"
+
+
+def test_adaptive_freeze_looks_at_the_torque_commanded_with_the_residual(plant):
+    """In residual RL the torque sent is law + residual: a residual that saturates it must freeze the update."""
+    import baselines
+    from robot_envs.control import JointReference, JointState
+
+    model = plant.model
+    ctrl = baselines.make("adaptive", model, 1e-3)
+    q = model.home
+    state = JointState(q - 0.01, np.zeros(model.nq), 0.0)  # σ ≠ 0: the law wants to adapt
+    ref = JointReference(q, np.zeros(model.nq), np.zeros(model.nq))
+    ctrl(state, ref)
+    assert not np.array_equal(ctrl.pi_hat, ctrl.pi0)
+    ctrl.reset()
+    ctrl(state, ref, residual=10.0 * model.effort_limit)
+    np.testing.assert_array_equal(ctrl.pi_hat, ctrl.pi0)

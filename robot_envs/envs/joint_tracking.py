@@ -54,7 +54,7 @@ class JointTrackingEnv(gym.Env):
     ## Starting State
     On the reference: q(0) = q̄(0), q̇(0) = q̄̇(0); `reset(options={"initial_error": e})` starts at
     q(0) = q̄(0) − e instead (rad, scalar or n-vector, finite; a start outside the joint limits raises). The reference is drawn from the env's `np_random`:
-    `multisine` (3 sines per joint, 0.1–0.4 Hz, time-compressed so peak speeds reach ≥ 0.6 rad/s and stay
+    `multisine` (3 sines per joint, 0.1–0.4 Hz, time-compressed so peak speeds reach 0.6 rad/s (to 0.1 %) and stay
     ≤ 0.8× the velocity limits; swing exactly ±0.45 rad over 10 s around q₀ + U(±0.15) where the limits allow) or `quintic` (random via-points every
     1.5 s, quintic blends). Same seed, same episode.
 
@@ -65,7 +65,7 @@ class JointTrackingEnv(gym.Env):
     ## Episode End
     Truncation after `episode_seconds`; truncation with `info["unstable"] = True` when the state becomes
     non-finite or a joint speed exceeds 20× its URDF limit (a full-effort torque spins the
-    Panda's wrist to 15× its limit in one 20 ms step: physics, not divergence) (the observation then stays finite). Never
+    Panda's wrist past 10× its limit in one 20 ms step: physics, not divergence) (the observation then stays finite). Never
     terminated.
 
     ## Info
