@@ -100,11 +100,7 @@ def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, 
     tau = np.array(torques)
     inside = t > window
     we, wt = err[inside], tau[inside]
-    per_step = np.abs(err).max(axis=1)
-    outside = np.nonzero(~(per_step <= SETTLE_TOLERANCE))[0]
-    settle = 0.0 if len(outside) == 0 else (float(t[outside[-1]]) if outside[-1] + 1 < len(t) else math.inf)
-    if case != "regulation":
-        settle = math.nan
+    settle = _settle_time(t, err) if case == "regulation" else math.nan
     unstable = bool(info["unstable"])
     return EpisodeResult(
         controller, robot, case, seed,
@@ -114,6 +110,14 @@ def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, 
         torque_tv=float(tv), settle_time=settle, seconds=seconds, unstable=unstable,
         trace_t=t.tolist(), trace_error=np.linalg.norm(err, axis=1).tolist(),
     )
+
+
+def _settle_time(t: np.ndarray, err: np.ndarray) -> float:
+    """The time of the last sample with max |error| > SETTLE_TOLERANCE (0 if none; ∞ if it is the last)."""
+    outside = np.nonzero(~(np.abs(err).max(axis=1) <= SETTLE_TOLERANCE))[0]
+    if len(outside) == 0:
+        return 0.0
+    return float(t[outside[-1]]) if outside[-1] + 1 < len(t) else math.inf
 
 
 def _mean_ci(values) -> tuple[float, float]:
