@@ -8,5 +8,6 @@ from gymnasium.envs.registration import register
 __version__ = "0.1.0"
 
 register(id="robot_envs/JointTracking-v0", entry_point="robot_envs.envs.joint_tracking:JointTrackingEnv")
+register(id="robot_envs/CartesianTracking-v0", entry_point="robot_envs.envs.cartesian_tracking:CartesianTrackingEnv")
 
-ENV_IDS = ("robot_envs/JointTracking-v0",)
+ENV_IDS = ("robot_envs/JointTracking-v0", "robot_envs/CartesianTracking-v0")

@@ -31,6 +31,16 @@ class JointReference(NamedTuple):
     qdd: np.ndarray
 
 
+class CartesianReference(NamedTuple):
+    """Desired end-effector trajectory sample (world frame): position p̄ (m), rotation R̄ (3×3), twist
+    v̄ = [p̄̇; ω̄] (m/s; rad/s) and its derivative a = [p̄̈; ω̄̇] (m/s²; rad/s²)."""
+
+    p: np.ndarray
+    R: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+
+
 @runtime_checkable
 class Controller(Protocol):
     """τ = controller(state, reference, residual); `residual` is in the controller's command space."""
@@ -48,6 +58,18 @@ JOINT_CONTROLLERS: dict[str, str] = {
     "computed_torque": "baselines.joint:ComputedTorque",
     "robust": "baselines.joint:RobustInverseDynamics",
     "adaptive": "baselines.joint:AdaptiveInverseDynamics",
+}
+
+
+#: Kinematic (chapter 1: command space joint velocity) and operational-space (chapter 5.2: torque) control.
+CARTESIAN_CONTROLLERS: dict[str, str] = {
+    "clik_pinv": "baselines.kinematic:CLIKPseudoInverse",
+    "clik_weighted": "baselines.kinematic:CLIKWeighted",
+    "clik_dls": "baselines.kinematic:CLIKDampedLeastSquares",
+    "clik_nullspace": "baselines.kinematic:CLIKNullSpace",
+    "clik_augmented": "baselines.kinematic:CLIKAugmented",
+    "osc_pd_gravity": "baselines.operational:OSCPDGravity",
+    "osc_inverse_dynamics": "baselines.operational:OSCInverseDynamics",
 }
 
 

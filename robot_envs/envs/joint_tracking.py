@@ -4,22 +4,17 @@ from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from robot_envs.control import JointReference, JointState, build_config, make_controller, per_joint
-from robot_envs.envs.plant import make_plant
-from robot_envs.sim import World, WorldConfig
-from robot_envs.sim.world import display_available
+from robot_envs.envs.base import DIVERGENCE_SPEED_FACTOR, ArmEnv  # noqa: F401  (re-exported)
 from robot_envs.trajectories import TRAJECTORIES, TrajectoryConfig, make_trajectory
 
 OBS_BLOCKS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref", "error")
-#: Joint speed beyond this multiple of the URDF velocity limit counts as divergence.
-DIVERGENCE_SPEED_FACTOR = 20.0
 
 
-class JointTrackingEnv(gym.Env):
+class JointTrackingEnv(ArmEnv):
     """
     ## Description
     A fixed-base arm (Franka Panda by default) follows a smooth random joint trajectory q̄(t) under torque
@@ -102,9 +97,6 @@ class JointTrackingEnv(gym.Env):
     v0: first version.
     """
 
-    # "human" (the PyBullet GUI) is offered only where a display exists, so headless checkers do not try it.
-    metadata = {"render_modes": ["rgb_array"] + (["human"] if display_available() else []), "render_fps": 50}
-
     def __init__(
         self,
         robot: str = "panda",
@@ -131,56 +123,23 @@ class JointTrackingEnv(gym.Env):
     ):
         if trajectory not in TRAJECTORIES:
             raise ValueError(f"unknown trajectory '{trajectory}'; choose one of: {', '.join(TRAJECTORIES)}")
-        frame_skip = control_dt / physics_dt
-        if not (physics_dt > 0 and control_dt > 0 and abs(frame_skip - round(frame_skip)) < 1e-9 and round(frame_skip) >= 1):
-            raise ValueError(f"control_dt ({control_dt}) must be a positive multiple of physics_dt ({physics_dt})")
-        if not episode_seconds >= control_dt:
-            raise ValueError(f"episode_seconds must be at least control_dt, got {episode_seconds}")
-        for name, value in (("torque_noise_std", torque_noise_std), ("encoder_noise_std", encoder_noise_std),
-                            ("velocity_noise_std", velocity_noise_std), ("residual_scale", residual_scale),
-                            ("error_weight", error_weight), ("action_weight", action_weight), ("unstable_penalty", unstable_penalty)):
-            if not value >= 0:
-                raise ValueError(f"{name} must be >= 0, got {value}")
+        if not error_weight >= 0:
+            raise ValueError(f"error_weight must be >= 0, got {error_weight}")
         if not error_scale > 0:
             raise ValueError(f"error_scale must be > 0 rad, got {error_scale}")
-        self.render_mode = render_mode
-        self.world = World(WorldConfig(dt=physics_dt), render_mode=render_mode)
-        try:
-            plant = make_plant(self.world, robot, payload_mass, model_mass_error)
-        except Exception:
-            self.world.close()
-            raise
-        self.robot_spec = plant.spec
-        self.robot = plant.robot
-        self.plant_model = plant.plant_model
-        self.model = plant.model
-        n = self.robot.dof
-        self.n = n
-        self.frame_skip = int(round(frame_skip))
-        self.physics_dt = physics_dt
-        self.control_dt = control_dt
-        self.episode_steps = int(round(episode_seconds / control_dt))
+        super().__init__(robot, episode_seconds, physics_dt, control_dt, residual_scale, payload_mass, model_mass_error,
+                         viscous_friction, coulomb_friction, torque_noise_std, encoder_noise_std, velocity_noise_std,
+                         action_weight, unstable_penalty, render_mode)
+        n = self.n
         self.trajectory_kind = trajectory
         self.trajectory_config = build_config(TrajectoryConfig, dict(trajectory_kwargs or {}), "trajectory_kwargs")
-        self.effort = self.robot.limits.effort.copy()
-        self.residual_scale = float(residual_scale)
-        self.viscous = per_joint(viscous_friction, n, "viscous_friction")
-        coulomb = per_joint(coulomb_friction, n, "coulomb_friction")
-        if np.any(self.viscous < 0) or np.any(coulomb < 0):
-            raise ValueError("viscous_friction and coulomb_friction must be >= 0")
-        self.robot.set_coulomb_friction(coulomb)
-        self.torque_noise_std = float(torque_noise_std)
-        self.encoder_noise_std = float(encoder_noise_std)
-        self.velocity_noise_std = float(velocity_noise_std)
         self.error_weight, self.error_scale = float(error_weight), float(error_scale)
-        self.action_weight, self.unstable_penalty = float(action_weight), float(unstable_penalty)
         self.controller = None if controller is None else make_controller(controller, self.model, physics_dt, **(controller_kwargs or {}))
         if controller is None and controller_kwargs:
             raise ValueError("controller_kwargs given without a controller")
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(6 * n,), dtype=np.float32)
         self._initial_state = self.world.save_state()
-        self._vel_bound = DIVERGENCE_SPEED_FACTOR * self.robot.limits.velocity
         self.trajectory = None
         self._step_count = 0
         self._unstable = False
@@ -222,12 +181,7 @@ class JointTrackingEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         if self._step_count >= self.episode_steps or self._unstable:
             raise RuntimeError("the episode has ended (truncated); call reset() before step()")
-        action = np.asarray(action, dtype=float)
-        if action.shape != (self.n,):
-            raise ValueError(f"action must have shape ({self.n},), got {action.shape}")
-        if not np.all(np.isfinite(action)):
-            raise ValueError(f"action must be finite, got {action}")
-        action = np.clip(action, -1.0, 1.0)
+        action = self._check_action(action)
         if self.controller is None:
             command = action * self.effort
         else:
@@ -239,10 +193,9 @@ class JointTrackingEnv(gym.Env):
         applied = [self._tau_prev]
         log = applied.append
         rq, rqd, rqdd = self._ref_q, self._ref_qd, self._ref_qdd
-        noisy = self.encoder_noise_std > 0 or self.velocity_noise_std > 0 or self.torque_noise_std > 0 or np.any(self.viscous > 0)
         tau = None
         try:
-            if not noisy:
+            if not self.noisy:
                 # The common case, kept free of per-step branches but one: it is most of an env step's time.
                 for k in range(k0, k0 + self.frame_skip):
                     q, qd = state()
@@ -268,20 +221,14 @@ class JointTrackingEnv(gym.Env):
             if tau is not None and np.shape(tau) != (n,):
                 raise ValueError(f"the controller returned a torque of shape {np.shape(tau)}; expected ({n},)") from exc
             raise
-        # The first step of an episode has no previous torque: its variation starts at τ(0).
-        if applied[0] is None:
-            applied[0] = applied[1]
-        self._applied = applied_log = np.array(applied)
         # A non-finite controller output shows here (and in the state below), not as a per-step check.
-        tv = float(np.abs(np.diff(applied_log, axis=0)).sum())
-        saturation = float(np.mean(np.any(np.abs(applied_log[1:]) >= self.effort, axis=1)))
-        tau_prev = applied_log[-1].copy()
+        tv, saturation = self._torque_log(applied)
+        tau_prev = self._tau_prev
         unstable = not np.isfinite(tv)
-        self._tau_prev = tau_prev
         self._step_count += 1
         q, qd = state()
         end = min(k0 + self.frame_skip, len(rq) - 1)
-        unstable = unstable or not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.abs(qd) <= self._vel_bound))
+        unstable = unstable or self._diverged(q, qd)
         error = rq[end] - q
         if unstable:
             obs = self._last_obs.copy()
@@ -296,21 +243,6 @@ class JointTrackingEnv(gym.Env):
         info = {"tracking_error": error, "torque": tau_prev.copy(), "torque_variation": tv, "saturation": saturation,
                 "time": self._step_count * self.control_dt, "unstable": unstable}
         return obs, float(reward), False, truncated, info
-
-    def render(self):
-        if self.render_mode == "rgb_array":
-            return self.world.render()
-        return None
-
-    def close(self):
-        if getattr(self, "world", None) is not None:
-            self.world.close()
-            self.world = None
-
-    @property
-    def step_torques(self) -> np.ndarray:
-        """The clipped motor torques of every physics step of the last env step (frame_skip × n, N·m)."""
-        return self._applied[1:].copy()
 
     # -- helpers ---------------------------------------------------------------------------------
     def _observation(self, q, qd, k):

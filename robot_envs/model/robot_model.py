@@ -91,6 +91,38 @@ class RobotModel:
         """Geometric Jacobian J(q) (6×n), world-aligned at the end-effector: [ṗ; ω] = J q̇."""
         return pin.computeFrameJacobian(self.pin_model, self.data, q, self.ee_frame_id, _LWA).copy()
 
+    def ee_kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p, R, J) at the end-effector from one kinematics pass: position (m), rotation, geometric J (6×n)."""
+        m, d = self.pin_model, self.data
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        placement = d.oMf[self.ee_frame_id]
+        return (placement.translation.copy(), placement.rotation.copy(),
+                pin.getFrameJacobian(m, d, self.ee_frame_id, _LWA))
+
+    def joint_origins(self, q: np.ndarray, joints) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (k×3, m) of the origins of the given joints (0-based arm joint indices) and their linear
+        Jacobians (k×3×n): ṗ_i = J_i q̇. Call after nothing else; it runs its own kinematics pass."""
+        m, d = self.pin_model, self.data
+        pin.computeJointJacobians(m, d, q)
+        ids = [j + 1 for j in joints]
+        return (np.array([d.oMi[i].translation for i in ids]),
+                np.array([pin.getJointJacobian(m, d, i, _LWA)[:3] for i in ids]))
+
+    def inverse_kinematics(self, p: np.ndarray, R: np.ndarray, q_seed: np.ndarray, tolerance: float = 1e-10,
+                           max_iterations: int = 200) -> tuple[np.ndarray, bool]:
+        """q with FK(q) = (p, R), by minimum-norm Newton steps q ← q + J†x̃ from q_seed (so q stays near the seed;
+        slightly damped at singularities, clipped to the joint limits). Returns (q, converged)."""
+        q = np.array(q_seed, dtype=float)
+        for _ in range(max_iterations):
+            pc, Rc, J = self.ee_kinematics(q)
+            err = np.concatenate([p - pc, pin.log3(R @ Rc.T)])
+            if np.linalg.norm(err) < tolerance:
+                return q, True
+            jjt = J @ J.T + 1e-8 * np.eye(6)
+            q = np.clip(q + J.T @ np.linalg.solve(jjt, err), self.lower, self.upper)
+        return q, False
+
     def analytic_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Analytic Jacobian J_A(q) = blockdiag(I, T⁻¹) J(q) for x = [p; φ], φ = log(R) the rotation vector.
 

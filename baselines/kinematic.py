@@ -1,0 +1,309 @@
+"""Kinematic control of redundant arms (chapter 1 of the notes): closed-loop inverse kinematics (CLIK).
+
+Every controller here integrates a joint reference q_r from its q̇_r = (generalized inverse of J)(x̄̇ + K x̃)
+(+ null-space terms), the task error x̃ = [p̄ − p; e_O] taken on the *measured* pose (e_O the axis-angle of
+R̄Rᵀ, with the geometric Jacobian J, world-aligned), and an inner computed-torque loop tracks q_r:
+τ = B(q)(q̈_r + K_D(q̇_r − q̇) + K_P(q_r − q)) + n(q, q̇), q̈_r the backward difference of q̇_r. Their command
+space is the joint velocity: a residual is added to q̇_r (rad/s). Inner gains K_P = ω_n², K_D = 2ζω_n from
+the robot's spec (baselines.gains); the CLIK gain K defaults to `clik_gain_factor` × ω_n.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from baselines import gains as G
+from robot_envs.control import CartesianReference, JointState, build_config, per_joint
+from robot_envs.model.kinematics import arm_angle_and_jacobian, joint_limit_objective, manipulability
+
+Vector = Optional[Sequence[float]]
+
+
+@dataclass(frozen=True)
+class CLIKGains:
+    """omega_n (rad/s), zeta: the inner computed-torque loop's spec (default: the robot's); k (1/s): the CLIK
+    gain K on x̃, default clik_gain_factor × ω_n; limit_velocity: scale q̇_r uniformly so that no joint
+    exceeds velocity_fraction of its URDF velocity limit."""
+
+    omega_n: Optional[float] = None
+    zeta: Optional[float] = None
+    k: Optional[float] = None
+    clik_gain_factor: float = 5.0
+    limit_velocity: bool = False
+    velocity_fraction: float = 1.0
+
+
+class _CLIK:
+    """Base: q̇_r from `joint_velocity`, q_r by Euler integration, inner computed-torque loop on q_r."""
+
+    Gains = CLIKGains
+    command_space = "joint_velocity"
+
+    def __init__(self, model, dt: float, **gains):
+        if not dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {dt}")
+        self.model = model
+        self.dt = float(dt)
+        self.gains = build_config(self.Gains, gains, f"controller {type(self).__name__}")
+        self.spec = G.robot_spec(model.name, self.gains.omega_n, self.gains.zeta)
+        self.n = model.nq
+        self.kp_joint, self.kd_joint = G.pd(self.spec, 1.0)
+        self.k = float(self.gains.k) if self.gains.k is not None else self.gains.clik_gain_factor * self.spec.omega_n
+        if not self.k > 0:
+            raise ValueError(f"the CLIK gain k must be > 0 (1/s), got {self.k}")
+        if not self.k * self.dt < 1:
+            raise ValueError(f"k·dt must be < 1 for the discrete CLIK to converge monotonically, got k={self.k}, dt={self.dt}")
+        if not 0 < self.gains.velocity_fraction <= 1:
+            raise ValueError(f"velocity_fraction must be in (0, 1], got {self.gains.velocity_fraction}")
+        vmax = np.where(np.isfinite(model.velocity_limit) & (model.velocity_limit > 0), model.velocity_limit, np.inf)
+        self.velocity_bound = self.gains.velocity_fraction * vmax
+        self._pin, self._data = model.pin_model, model.data
+        self.setup()
+        self.reset()
+
+    def setup(self) -> None:
+        """Derive what the variant needs from self.gains."""
+
+    def reset(self) -> None:
+        self.q_r = None
+        self.qd_r = None
+        self.diagnostics: dict = {}
+
+    def joint_velocity(self, q: np.ndarray, J: np.ndarray, xd: np.ndarray) -> np.ndarray:
+        """q̇_r for the commanded task velocity xd = x̄̇ + K x̃ (6,)."""
+        raise NotImplementedError
+
+    def __call__(self, state: JointState, reference: CartesianReference, residual: np.ndarray | None = None) -> np.ndarray:
+        q, qd = state.q, state.qd
+        if self.q_r is None:
+            self.q_r = q.copy()
+        p, R, J = self.model.ee_kinematics(q)
+        error = np.concatenate([reference.p - p, pin.log3(reference.R @ R.T)])
+        qd_r = self.joint_velocity(q, J, reference.v + self.k * error)
+        if residual is not None:
+            qd_r = qd_r + residual
+        if self.gains.limit_velocity:
+            ratio = float(np.max(np.abs(qd_r) / self.velocity_bound))
+            self.diagnostics["velocity_scale"] = scale = 1.0 / ratio if ratio > 1 else 1.0
+            qd_r = qd_r * scale
+        qdd_r = np.zeros(self.n) if self.qd_r is None else (qd_r - self.qd_r) / self.dt
+        y = qdd_r + self.kd_joint * (qd_r - qd) + self.kp_joint * (self.q_r - q)
+        tau = pin.rnea(self._pin, self._data, q, qd, y)
+        self.qd_r = qd_r
+        self.q_r = self.q_r + self.dt * qd_r
+        return tau
+
+
+def _pinv_apply(J: np.ndarray, xd: np.ndarray) -> np.ndarray:
+    """J† xd = Jᵀ(JJᵀ)⁻¹ xd; NaN where JJᵀ is exactly singular (the env then ends the episode as unstable)."""
+    try:
+        return J.T @ np.linalg.solve(J @ J.T, xd)
+    except np.linalg.LinAlgError:
+        return np.full(J.shape[1], np.nan)
+
+
+class CLIKPseudoInverse(_CLIK):
+    """q̇_r = J†(x̄̇ + K x̃), J† = Jᵀ(JJᵀ)⁻¹ (minimum-norm joint velocity; no protection at singularities)."""
+
+    def joint_velocity(self, q, J, xd):
+        return _pinv_apply(J, xd)
+
+
+@dataclass(frozen=True)
+class WeightedGains(CLIKGains):
+    """weights: W as per-joint weights (scalar or n-vector); None: W = B(q), so that q̇_r minimises the kinetic
+    energy ½q̇ᵀB(q)q̇ among the joint velocities that realise the task velocity."""
+
+    weights: Vector = None
+
+
+class CLIKWeighted(_CLIK):
+    """q̇_r = J_W†(x̄̇ + K x̃), J_W† = W⁻¹Jᵀ(JW⁻¹Jᵀ)⁻¹ (minimises ½q̇ᵀWq̇; W = B(q) by default)."""
+
+    Gains = WeightedGains
+
+    def setup(self):
+        w = self.gains.weights
+        self.w_inv = None if w is None else 1.0 / per_joint(w, self.n, "weights")
+        if self.w_inv is not None and not np.all(self.w_inv > 0):
+            raise ValueError(f"weights must be > 0, got {w}")
+
+    def joint_velocity(self, q, J, xd):
+        if self.w_inv is None:
+            winv_jt = np.linalg.solve(self.model.inertia_matrix(q), J.T)
+        else:
+            winv_jt = self.w_inv[:, None] * J.T
+        return winv_jt @ np.linalg.solve(J @ winv_jt, xd)
+
+
+@dataclass(frozen=True)
+class DLSGains(CLIKGains):
+    """damping_max λ_max (m or rad, at w = 0) and manipulability_threshold w₀: λ² = λ_max²(1 − (w/w₀)²) below w₀,
+    0 above (Nakamura & Hanafusa; Chiaverini); limit_velocity on by default (q̇_r kept within the limits)."""
+
+    damping_max: float = 0.1
+    manipulability_threshold: float = 0.03
+    limit_velocity: bool = True
+
+
+class CLIKDampedLeastSquares(_CLIK):
+    """q̇_r = Jᵀ(JJᵀ + λ²I)⁻¹(x̄̇ + K x̃), λ² = λ_max²(1 − (w/w₀)²) where w = √det(JJᵀ) < w₀, else 0."""
+
+    Gains = DLSGains
+
+    def setup(self):
+        if not (self.gains.damping_max > 0 and self.gains.manipulability_threshold > 0):
+            raise ValueError("damping_max and manipulability_threshold must be > 0")
+
+    def joint_velocity(self, q, J, xd):
+        jjt = J @ J.T
+        w = float(np.sqrt(max(np.linalg.det(jjt), 0.0)))
+        w0 = self.gains.manipulability_threshold
+        lam2 = self.gains.damping_max**2 * (1.0 - (w / w0) ** 2) if w < w0 else 0.0
+        self.diagnostics["damping"] = float(np.sqrt(lam2))
+        self.diagnostics["singular"] = w < w0
+        return J.T @ np.linalg.solve(jjt + lam2 * np.eye(6), xd)
+
+
+OBJECTIVES = ("manipulability", "joint_limits", "obstacle")
+
+
+@dataclass(frozen=True)
+class NullSpaceGains(CLIKGains):
+    """objective w(q): "manipulability" (√det JJᵀ), "joint_limits" (−1/(2n) Σ((q_i − q̄_i)/(q_iM − q_im))²) or
+    "obstacle" (the smallest distance from the arm's control points to the obstacle's surface, the obstacle
+    given by the env through set_obstacle); k0: the gain of q̇₀ = k₀ ∂w/∂q (default per objective);
+    control_joints: arm joints whose origins, and the midpoints between consecutive ones, are the obstacle
+    objective's control points (default: all but the first two)."""
+
+    objective: str = "manipulability"
+    k0: Optional[float] = None
+    control_joints: Optional[tuple] = None
+
+
+#: Default k₀ per objective (chosen on the default circle, Panda; `robot-envs evaluate` reports the effect).
+DEFAULT_K0 = {"manipulability": 20.0, "joint_limits": 20.0, "obstacle": 5.0}
+
+
+class CLIKNullSpace(CLIKPseudoInverse):
+    """q̇_r = J†(x̄̇ + K x̃) + (I − J†J) k₀ ∂w/∂q (projected gradient: the self-motion climbs w(q))."""
+
+    Gains = NullSpaceGains
+
+    def setup(self):
+        g = self.gains
+        if g.objective not in OBJECTIVES:
+            raise ValueError(f"unknown objective '{g.objective}'; choose one of: {', '.join(OBJECTIVES)}")
+        self.k0 = DEFAULT_K0[g.objective] if g.k0 is None else float(g.k0)
+        if not self.k0 >= 0:
+            raise ValueError(f"k0 must be >= 0, got {self.k0}")
+        joints = g.control_joints if g.control_joints is not None else tuple(range(2, self.n))
+        self.control_joints = tuple(int(j) for j in joints)
+        if not all(0 <= j < self.n for j in self.control_joints):
+            raise ValueError(f"control_joints must be arm joint indices in [0, {self.n}), got {joints}")
+        self.obstacle = None
+        self._eye = np.eye(self.n)
+
+    def set_obstacle(self, centre, radius: float) -> None:
+        """The sphere (centre in m, radius in m) the "obstacle" objective keeps away from."""
+        self.obstacle = (np.asarray(centre, float).copy(), float(radius))
+
+    def gradient(self, q: np.ndarray, J: np.ndarray) -> np.ndarray:
+        """∂w/∂q for the chosen objective."""
+        objective = self.gains.objective
+        if objective == "joint_limits":
+            return joint_limit_objective(q, self.model.lower, self.model.upper)[1]
+        if objective == "manipulability":
+            h = 1e-6
+            grad = np.empty(self.n)
+            for i in range(self.n):
+                dq = self._eye[i] * h
+                grad[i] = (manipulability(self.model.jacobian(q + dq)) - manipulability(self.model.jacobian(q - dq))) / (2 * h)
+            return grad
+        if self.obstacle is None:
+            raise RuntimeError("objective 'obstacle' needs an obstacle: use it in an env made with obstacle=True "
+                               "(or call set_obstacle(centre, radius))")
+        centre, radius = self.obstacle
+        points, jacobians = self.model.joint_origins(q, self.control_joints)
+        # Midpoints of consecutive control joints lie on the same body: their Jacobian is the mean.
+        points = np.concatenate([points, 0.5 * (points[1:] + points[:-1])])
+        jacobians = np.concatenate([jacobians, 0.5 * (jacobians[1:] + jacobians[:-1])])
+        d = points - centre
+        dist = np.linalg.norm(d, axis=1)
+        i = int(np.argmin(dist))
+        self.diagnostics["obstacle_clearance"] = float(dist[i] - radius)
+        return (d[i] / dist[i]) @ jacobians[i]
+
+    def joint_velocity(self, q, J, xd):
+        jjt_inv_j = np.linalg.solve(J @ J.T, J)
+        qd = jjt_inv_j.T @ xd
+        if self.k0:
+            grad = self.gradient(q, J)
+            qd = qd + self.k0 * (grad - jjt_inv_j.T @ (J @ grad))
+        return qd
+
+
+@dataclass(frozen=True)
+class AugmentedGains(CLIKGains):
+    """arm_joints: the arm joints whose origins are the shoulder S, elbow E and wrist W (default (1, 3, 5), the
+    Panda's and the iiwa's joints 2, 4, 6); reference_axis v: the world vector that, with S and W, spans the
+    reference plane of the arm angle (default vertical); k_psi (1/s): gain on ψ̄ − ψ (default k);
+    singular_threshold σ₀: algorithmic singularity where σ_min(J_A) < σ₀ while σ_min(J) ≥ σ₀ (then the
+    inverse is damped, λ² = σ₀² − σ_min², and the event counted)."""
+
+    arm_joints: tuple = (1, 3, 5)
+    reference_axis: tuple = (0.0, 0.0, 1.0)
+    k_psi: Optional[float] = None
+    singular_threshold: float = 0.02
+
+
+class CLIKAugmented(_CLIK):
+    """Augmented Jacobian: [q̇_r] = J_A⁻¹ [x̄̇ + K x̃; K_ψ(ψ̄ − ψ)], J_A = [J; J_ψ], y = ψ(q) the arm angle held
+    at its initial value ψ̄ (repeatable: q is a function of (x, ψ))."""
+
+    Gains = AugmentedGains
+
+    def setup(self):
+        g = self.gains
+        if len(g.arm_joints) != 3 or not all(0 <= j < self.n for j in g.arm_joints):
+            raise ValueError(f"arm_joints must be three arm joint indices (shoulder, elbow, wrist) in [0, {self.n}), got {g.arm_joints}")
+        if self.n != 7:
+            raise ValueError(f"clik_augmented adds one task (the arm angle) to the 6-D pose: it needs 7 joints, the arm has {self.n}")
+        self.axis = np.asarray(g.reference_axis, float)
+        self.k_psi = self.k if g.k_psi is None else float(g.k_psi)
+        if not g.singular_threshold > 0:
+            raise ValueError(f"singular_threshold must be > 0, got {g.singular_threshold}")
+
+    def reset(self):
+        super().reset()
+        self.psi_ref = None
+        self.singular_steps = 0
+
+    def arm_angle(self, q):
+        """(ψ, J_ψ, conditioning x² + y²) at q."""
+        points, jac = self.model.joint_origins(q, self.gains.arm_joints)
+        return arm_angle_and_jacobian(*points, self.axis, *jac)
+
+    def joint_velocity(self, q, J, xd):
+        psi, j_psi, _ = self.arm_angle(q)
+        if self.psi_ref is None:
+            self.psi_ref = psi
+        error = (self.psi_ref - psi + np.pi) % (2 * np.pi) - np.pi
+        ja = np.vstack([J, j_psi])
+        rhs = np.append(xd, self.k_psi * error)
+        sigma_aug = np.linalg.svd(ja, compute_uv=False)[-1]
+        s0 = self.gains.singular_threshold
+        self.diagnostics["arm_angle"] = psi
+        self.diagnostics["sigma_min"] = float(sigma_aug)
+        if sigma_aug >= s0:
+            self.diagnostics["algorithmic_singularity"] = False
+            return np.linalg.solve(ja, rhs)
+        sigma_task = np.linalg.svd(J, compute_uv=False)[-1]
+        self.diagnostics["algorithmic_singularity"] = bool(sigma_task >= s0)
+        self.singular_steps += 1
+        lam2 = s0**2 - sigma_aug**2
+        return ja.T @ np.linalg.solve(ja @ ja.T + lam2 * np.eye(7), rhs)

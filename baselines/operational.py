@@ -1,0 +1,146 @@
+"""Operational-space control (chapter 5.2 of the notes), torque commands, for redundant arms too.
+
+Pose error x̃ = [p̄ − p; e_O], e_O the axis-angle of R̄Rᵀ (world frame), with the geometric Jacobian J
+(world-aligned). Departure from the notes' analytic Jacobian J_A of a minimal representation φ: the
+Panda's and the iiwa's hand-down orientations sit at |φ| ≈ π for φ = log R, where J_A is singular. With the
+axis-angle error nothing is lost in PD + gravity: for a scalar orientation stiffness the notes' J_Aᵀ K_P x̃
+equals Jᵀ K_P x̃ exactly (Jlog3ᵀ e_O = e_O), and V = ½q̇ᵀBq̇ + ½x̃ᵀK_P x̃ gives V̇ = −q̇ᵀJᵀK_D J q̇ − (null-space
+damping) ≤ 0 as in the notes. Inverse dynamics becomes resolved-acceleration control (Luh, Walker & Paul
+1980), exponentially stable with the axis-angle error for small errors (Caccavale, Natale, Siciliano &
+Villani 1998). Where the notes stop (a square J_A), the redundant arm gets J† and a null-space term.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from baselines import gains as G
+from robot_envs.control import CartesianReference, JointState, build_config
+
+Vector = Optional[Sequence[float]]
+
+
+def task_inertia(J: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """Λ(q) = (J B⁻¹ Jᵀ)⁻¹: the operational-space inertia (6×6)."""
+    return np.linalg.inv(J @ np.linalg.solve(B, J.T))
+
+
+@dataclass(frozen=True)
+class OSCGains:
+    """omega_n (rad/s), zeta: spec (default: the robot's); kp_position (N/m), kp_orientation (N·m/rad),
+    kd_position (N·s/m), kd_orientation (N·m·s/rad): explicit overrides of the spec's K_P = ω_n² λ,
+    K_D = 2ζω_n λ, λ the mean translational / rotational diagonal of Λ(q₀); null_damping k_N (1/s): the
+    null-space joint damping τ_N = −k_N (B − JᵀΛJ) q̇ (default 2ζω_n)."""
+
+    omega_n: Optional[float] = None
+    zeta: Optional[float] = None
+    kp_position: Optional[float] = None
+    kp_orientation: Optional[float] = None
+    kd_position: Optional[float] = None
+    kd_orientation: Optional[float] = None
+    null_damping: Optional[float] = None
+
+
+def _pose_error(model, q, reference):
+    p, R, J = model.ee_kinematics(q)
+    return np.concatenate([reference.p - p, pin.log3(reference.R @ R.T)]), J
+
+
+class OSCPDGravity:
+    """τ = g(q) + Jᵀ(K_P x̃ − K_D J q̇) − k_N (B − JᵀΛJ) q̇ (the last term: null-space joint damping, zero
+    on a 6-joint arm, dissipative and invisible to the task: J̄ᵀτ_N = 0 with J̄ the dynamically consistent
+    inverse)."""
+
+    Gains = OSCGains
+    command_space = "torque"
+
+    def __init__(self, model, dt: float, **gains):
+        if not dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {dt}")
+        self.model, self.dt, self.n = model, float(dt), model.nq
+        self.gains = g = build_config(self.Gains, gains, f"controller {type(self).__name__}")
+        self.spec = s = G.robot_spec(model.name, g.omega_n, g.zeta)
+        _, _, J0 = model.ee_kinematics(model.home)
+        lam = np.diag(task_inertia(J0, model.inertia_matrix(model.home)))
+        lam_p, lam_o = float(lam[:3].mean()), float(lam[3:].mean())
+        w, z = s.omega_n, s.zeta
+        pick = lambda value, default: float(default if value is None else value)  # noqa: E731
+        kp = np.r_[np.full(3, pick(g.kp_position, w * w * lam_p)), np.full(3, pick(g.kp_orientation, w * w * lam_o))]
+        kd = np.r_[np.full(3, pick(g.kd_position, 2 * z * w * lam_p)), np.full(3, pick(g.kd_orientation, 2 * z * w * lam_o))]
+        if not (np.all(kp > 0) and np.all(kd > 0)):
+            raise ValueError(f"stiffness and damping must be > 0, got kp={kp}, kd={kd}")
+        self.kp, self.kd = kp, kd
+        self.null_damping = pick(g.null_damping, 2 * z * w)
+        if not self.null_damping >= 0:
+            raise ValueError(f"null_damping must be >= 0, got {self.null_damping}")
+        self.reset()
+
+    def reset(self) -> None:
+        self.diagnostics: dict = {}
+
+    def __call__(self, state: JointState, reference: CartesianReference, residual: np.ndarray | None = None) -> np.ndarray:
+        q, qd = state.q, state.qd
+        error, J = _pose_error(self.model, q, reference)
+        tau = self.model.gravity(q) + J.T @ (self.kp * error - self.kd * (J @ qd))
+        if self.null_damping and self.n > 6:
+            B = self.model.inertia_matrix(q)
+            lam = task_inertia(J, B)
+            tau -= self.null_damping * (B @ qd - J.T @ (lam @ (J @ qd)))
+        return tau if residual is None else tau + residual
+
+
+@dataclass(frozen=True)
+class OSCInverseDynamicsGains:
+    """omega_n (rad/s), zeta: spec of the task error dynamics ẍ̃ + K_D ẋ̃ + K_P x̃ = 0 (K_P = ω_n², K_D = 2ζω_n,
+    default the robot's); kp, kd: explicit overrides (1/s², 1/s; scalar or 6-vector); posture: q₀ of the
+    null-space term (default the robot's home); null_omega_n (rad/s): its spec, default ω_n/2."""
+
+    omega_n: Optional[float] = None
+    zeta: Optional[float] = None
+    kp: Vector = None
+    kd: Vector = None
+    posture: Vector = None
+    null_omega_n: Optional[float] = None
+
+
+class OSCInverseDynamics:
+    """τ = B(q) y + n(q, q̇), y = J†(x̄̈ + K_D(x̄̇ − Jq̇) + K_P x̃ − J̇q̇) + (I − J†J)(K_Pn(q₀ − q) − K_Dn q̇)."""
+
+    Gains = OSCInverseDynamicsGains
+    command_space = "torque"
+
+    def __init__(self, model, dt: float, **gains):
+        if not dt > 0:
+            raise ValueError(f"dt must be > 0 s, got {dt}")
+        self.model, self.dt, self.n = model, float(dt), model.nq
+        self.gains = g = build_config(self.Gains, gains, f"controller {type(self).__name__}")
+        self.spec = s = G.robot_spec(model.name, g.omega_n, g.zeta)
+        kp, kd = G.pd(s, np.ones(6))
+        self.kp = kp if g.kp is None else np.broadcast_to(np.asarray(g.kp, float), (6,)).copy()
+        self.kd = kd if g.kd is None else np.broadcast_to(np.asarray(g.kd, float), (6,)).copy()
+        self.posture = model.home.copy() if g.posture is None else np.asarray(g.posture, float)
+        if self.posture.shape != (self.n,):
+            raise ValueError(f"posture must have {self.n} values, got shape {self.posture.shape}")
+        wn = s.omega_n / 2 if g.null_omega_n is None else float(g.null_omega_n)
+        self.kp_null, self.kd_null = wn * wn, 2 * s.zeta * wn
+        self._pin, self._data = model.pin_model, model.data
+        self.reset()
+
+    def reset(self) -> None:
+        self.diagnostics: dict = {}
+
+    def __call__(self, state: JointState, reference: CartesianReference, residual: np.ndarray | None = None) -> np.ndarray:
+        q, qd = state.q, state.qd
+        error, J = _pose_error(self.model, q, reference)
+        a = reference.a + self.kd * (reference.v - J @ qd) + self.kp * error - self.model.jacobian_dot_times_qdot(q, qd)
+        pinv = np.linalg.pinv(J)
+        y = pinv @ a
+        if self.n > 6:
+            y0 = self.kp_null * (self.posture - q) - self.kd_null * qd
+            y += y0 - pinv @ (J @ y0)
+        tau = pin.rnea(self._pin, self._data, q, qd, y)
+        return tau if residual is None else tau + residual

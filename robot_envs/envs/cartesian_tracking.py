@@ -1,0 +1,412 @@
+"""robot_envs/CartesianTracking-v0: the end-effector follows a pose trajectory; the arm is redundant (7 joints, 6-D task)."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from gymnasium import spaces
+
+from robot_envs.cartesian_paths import PATHS, PathConfig, make_path
+from robot_envs.control import CARTESIAN_CONTROLLERS, CartesianReference, JointState, build_config, make_controller
+from robot_envs.envs.base import ArmEnv
+from robot_envs.model.kinematics import joint_limit_margin, manipulability
+from robot_envs.sim import Sphere
+
+OBS_BLOCKS = (("q", "n"), ("qd", "n"), ("x", 7), ("xd", 6), ("x_ref", 7), ("xd_ref", 6), ("xdd_ref", 6), ("pose_error", 6))
+#: The path counts as reachable when the pseudo-inverse solution of one lap (model only) stays within these.
+REACH_POSITION_TOLERANCE = 1e-3
+REACH_MIN_MANIPULABILITY = 0.01
+REACH_MIN_LIMIT_MARGIN = 0.02
+PLACEMENT_TRIES = 20
+#: Obstacle rule: the sphere penetrates the pinv solution's arm by this much at the elbow's farthest excursion.
+OBSTACLE_PENETRATION = 0.01
+#: The elbow: the origin of this arm joint (the Panda's and the iiwa's joint 4).
+ELBOW_JOINT = 3
+
+
+def _quaternion(R: np.ndarray) -> np.ndarray:
+    """(x, y, z, w) with w ≥ 0 (one of the two quaternions of R, chosen so the observation is continuous)."""
+    quat = pin.Quaternion(R).coeffs()
+    return quat if quat[3] >= 0 else -quat
+
+
+class CartesianTrackingEnv(ArmEnv):
+    """
+    ## Description
+    A torque-controlled 7-joint arm (Franka Panda by default) moves its end-effector along a pose trajectory
+    x̄(t) = (p̄, R̄): a circle (default), a lemniscate, a line, or a smooth random closed curve, repeated for
+    `cycles` laps. The task is 6-D and the arm has 7 joints: one degree of redundancy (the elbow's self-motion),
+    which the classical baselines resolve in different ways (pseudo-inverse, weighted, damped, null-space
+    gradient, augmented Jacobian with the arm angle) or, in operational-space control, with a null-space term.
+    Physics at 1 kHz; the agent acts at 50 Hz; `controller=<name>` runs a baseline at every physics step and the
+    action is a residual in its command space, so a zero action reproduces the baseline exactly.
+
+    ## Action Space
+    `Box(-1, 1, (n,), float32)`, index i acts on joint i. Without a controller: τ_i = a_i · effort_limit_i.
+    With a kinematic controller (clik_*, command space joint velocity): q̇_r,i += a_i · residual_scale ·
+    velocity_limit_i (rad/s). With an operational-space controller (osc_*, torque): τ_i += a_i · residual_scale
+    · effort_limit_i. NaN/inf raise; values beyond [-1, 1] are clipped; applied torques are clipped to the limits.
+
+    ## Observation Space
+    `Box(-inf, inf, (2n + 38,), float32)` (52 for 7 joints), blocks in this order:
+
+    | block | size | meaning | unit |
+    |---|---|---|---|
+    | q, q̇ | n, n | measured joint positions, velocities | rad, rad/s |
+    | x | 7 | end-effector position p, then orientation as a quaternion (x, y, z, w), w ≥ 0 | m, – |
+    | ẋ | 6 | end-effector twist [ṗ; ω] (world frame) | m/s, rad/s |
+    | x̄ | 7 | desired p̄, quaternion of R̄ | m, – |
+    | x̄̇ | 6 | desired twist [p̄̇; ω̄] | m/s, rad/s |
+    | x̄̈ | 6 | desired [p̄̈; ω̄̇] | m/s², rad/s² |
+    | x̃ | 6 | pose error [p̄ − p; e_O], e_O the axis-angle of R̄Rᵀ | m, rad |
+
+    ## Rewards
+    r = −position_error / position_scale − orientation_error / orientation_scale − action_weight · ‖a‖²/n
+    − collision_penalty · [contact during the step]; −unstable_penalty on a step that ends unstable.
+
+    ## Starting State
+    Per seed the path's centre is the home end-effector position (at the robot's documented home posture,
+    `robot_envs.robots`) + U(±placement_spread) per axis, redrawn (up to 20 times) until the path is
+    reachable: the pseudo-inverse solution of one lap, integrated on the model from the start, stays within
+    1 mm of the path, with manipulability ≥ 0.01 and joint-limit margin ≥ 0.02 (else a warning, and
+    `info["path_reachable"]` is False). The orientation is the home orientation (constant unless
+    orientation_amplitude > 0). The arm starts on the path: q(0) solves the inverse kinematics of x̄(0) from
+    the home posture (minimum-norm Newton steps), q̇(0) = J†(q(0)) x̄̇(0). `reset(options={"initial_offset": d})`
+    starts at the inverse kinematics of x̄(0) displaced by d (3 values: position, m; or 6: position and a
+    rotation vector, rad) at rest instead.
+
+    ## Obstacle (obstacle=True)
+    A static collision sphere (radius obstacle_radius). Rule: integrate the pseudo-inverse solution of one lap
+    on the model; take the time t* at which the elbow (origin of joint 4) is farthest from where it started;
+    put the centre on the ray from the elbow's start through its position at t*, beyond it, at the distance at
+    which the sphere penetrates the arm (PyBullet collision shapes, posed at q(t*)) by 1 cm. Times at which the
+    arm would already touch the sphere at t = 0 are skipped. The plain clik_pinv therefore drives its elbow
+    into the sphere; contacts are physical (the sphere pushes back) and reported in `info`.
+
+    ## Episode End
+    Truncation after `cycles` laps (cycles / frequency seconds), or with `info["unstable"] = True` when the state
+    turns non-finite or a joint speed exceeds 20× its URDF limit (the observation then stays finite). Never terminated.
+
+    ## Info
+    `position_error` (m, ‖p̄ − p‖), `orientation_error` (rad, ‖e_O‖), `pose_error` (6,), `manipulability`
+    (√det JJᵀ of the 6×n geometric Jacobian at the measured q), `joint_limit_margin` (min over joints of
+    min(q − q_m, q_M − q)/(q_M − q_m)), `collision` (a robot–obstacle contact in any physics step of the step),
+    `obstacle_clearance` (m, signed distance arm–sphere at the end of the step; only with obstacle=True),
+    `q` (rad), `torque`, `torque_variation`, `saturation`, `time`, `unstable` (as in JointTracking),
+    `path_reachable` (bool), `controller` (the controller's diagnostics, e.g. DLS damping, arm angle).
+
+    ## Arguments
+    | kwarg | default | meaning |
+    |---|---|---|
+    | robot | "panda" | "panda", "kuka_iiwa", "panda_pybullet_data", "ur5" (6 joints: no redundancy), or a URDF path |
+    | controller | None | clik_pinv, clik_weighted, clik_dls, clik_nullspace, clik_augmented, osc_pd_gravity, osc_inverse_dynamics; a class; or an object |
+    | controller_kwargs | None | gains and options of the controller (unknown keys raise) |
+    | path | "circle" | "circle", "lemniscate", "line", "random" |
+    | radius | 0.10 | m |
+    | frequency | 0.25 | laps per second |
+    | cycles | 3 | laps per episode |
+    | path_kwargs | None | more fields of `robot_envs.cartesian_paths.PathConfig` (plane, placement_spread, orientation_amplitude, orientation_axis, via_points) |
+    | obstacle, obstacle_radius | False, 0.05 | the sphere obstacle (m) |
+    | physics_dt, control_dt | 0.001, 0.02 | s |
+    | residual_scale | 0.1 | fraction of the velocity limits (kinematic) or effort limits (torque) |
+    | payload_mass, model_mass_error, viscous_friction, coulomb_friction, torque_noise_std, encoder_noise_std, velocity_noise_std | 0 | as in JointTracking-v0 |
+    | position_scale, orientation_scale | 0.01, 0.1 | reward: the errors (m, rad) that cost 1 per step |
+    | action_weight, collision_penalty, unstable_penalty | 1e-3, 1.0, 100.0 | reward terms |
+    | render_mode | None | None, "rgb_array", "human" |
+
+    ## Version History
+    v0: first version.
+    """
+
+    def __init__(
+        self,
+        robot: str = "panda",
+        controller: Any = None,
+        controller_kwargs: dict | None = None,
+        path: str = "circle",
+        radius: float = 0.10,
+        frequency: float = 0.25,
+        cycles: int = 3,
+        path_kwargs: dict | None = None,
+        obstacle: bool = False,
+        obstacle_radius: float = 0.05,
+        physics_dt: float = 1e-3,
+        control_dt: float = 0.02,
+        residual_scale: float = 0.1,
+        payload_mass: float = 0.0,
+        model_mass_error: float = 0.0,
+        viscous_friction=0.0,
+        coulomb_friction=0.0,
+        torque_noise_std: float = 0.0,
+        encoder_noise_std: float = 0.0,
+        velocity_noise_std: float = 0.0,
+        position_scale: float = 0.01,
+        orientation_scale: float = 0.1,
+        action_weight: float = 1e-3,
+        collision_penalty: float = 1.0,
+        unstable_penalty: float = 100.0,
+        render_mode: str | None = None,
+    ):
+        if path not in PATHS:
+            raise ValueError(f"unknown path '{path}'; choose one of: {', '.join(PATHS)}")
+        extra = dict(path_kwargs or {})
+        clash = sorted({"radius", "frequency", "cycles"} & set(extra))
+        if clash:
+            raise ValueError(f"give {', '.join(clash)} as env arguments, not in path_kwargs")
+        self.path_config = build_config(PathConfig, {"radius": radius, "frequency": frequency, "cycles": cycles, **extra}, "path_kwargs")
+        if not (position_scale > 0 and orientation_scale > 0):
+            raise ValueError(f"position_scale and orientation_scale must be > 0, got {position_scale}, {orientation_scale}")
+        if not collision_penalty >= 0:
+            raise ValueError(f"collision_penalty must be >= 0, got {collision_penalty}")
+        if obstacle and not obstacle_radius > 0:
+            raise ValueError(f"obstacle_radius must be > 0 m, got {obstacle_radius}")
+        episode_seconds = self.path_config.cycles / self.path_config.frequency
+        super().__init__(robot, episode_seconds, physics_dt, control_dt, residual_scale, payload_mass, model_mass_error,
+                         viscous_friction, coulomb_friction, torque_noise_std, encoder_noise_std, velocity_noise_std,
+                         action_weight, unstable_penalty, render_mode)
+        n = self.n
+        if n < 6:
+            self.close()
+            raise ValueError(f"CartesianTracking needs an arm with at least 6 joints for a 6-D pose task; this one has {n}")
+        self.path_kind = path
+        self.position_scale, self.orientation_scale = float(position_scale), float(orientation_scale)
+        self.collision_penalty = float(collision_penalty)
+        if controller is None and controller_kwargs:
+            self.close()
+            raise ValueError("controller_kwargs given without a controller")
+        try:
+            self.controller = None if controller is None else make_controller(
+                controller, self.model, physics_dt, registry=CARTESIAN_CONTROLLERS, **(controller_kwargs or {}))
+        except Exception:
+            self.close()
+            raise
+        space = getattr(self.controller, "command_space", "torque")
+        if space not in ("torque", "joint_velocity"):
+            self.close()
+            raise ValueError(f"controller command_space must be 'torque' or 'joint_velocity', got {space!r}")
+        self.command_space = space
+        if self.controller is None:
+            self._action_scale = self.effort.copy()
+        elif space == "torque":
+            self._action_scale = self.residual_scale * self.effort
+        else:
+            vmax = self.robot.limits.velocity
+            self._action_scale = self.residual_scale * np.where(np.isfinite(vmax), vmax, 1.0)
+        self.obstacle = Sphere(self.world, (0.0, 0.0, -10.0), obstacle_radius) if obstacle else None
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(2 * n + 38,), dtype=np.float32)
+        self._initial_state = self.world.save_state()
+        self.path = None
+        self.path_reachable = None
+        self._step_count = 0
+        self._unstable = False
+        p_home, R_home = self.plant_model.forward_kinematics(self.model.home)
+        self._home_pose = (p_home, R_home)
+
+    # -- reset: path, start, obstacle ---------------------------------------------------------------
+    def _pinv_lap(self, path, q0: np.ndarray, dt: float = 0.004):
+        """One lap of the pseudo-inverse CLIK solution integrated on the model (no physics): times, q (N×n),
+        position errors (m), manipulability and joint-limit margins."""
+        model, k = self.plant_model, 0.5 / dt
+        t = np.arange(int(round(self.path_config.lap_seconds / dt)) + 1) * dt
+        p, R, v, _ = path.sample(t)
+        qs, errs, ws, margins = [], [], [], []
+        q = q0.copy()
+        for i in range(len(t)):
+            pc, Rc, J = model.ee_kinematics(q)
+            e = np.concatenate([p[i] - pc, pin.log3(R[i] @ Rc.T)])
+            qs.append(q.copy())
+            errs.append(np.linalg.norm(e[:3]))
+            ws.append(manipulability(J))
+            margins.append(joint_limit_margin(q, model.lower, model.upper))
+            try:
+                q = q + dt * (J.T @ np.linalg.solve(J @ J.T, v[i] + k * e))
+            except np.linalg.LinAlgError:
+                break
+            if not np.all(np.isfinite(q)):
+                break
+        n = len(qs)
+        return t[:n], np.array(qs), np.array(errs), np.array(ws), np.array(margins)
+
+    def _place_path(self):
+        p_home, R_home = self._home_pose
+        for _ in range(PLACEMENT_TRIES):
+            path = make_path(self.path_kind, self.np_random, p_home, R_home, self.path_config)
+            p0, R0, _, _ = path.sample(np.zeros(1))
+            q0, ok = self.plant_model.inverse_kinematics(p0[0], R0[0], self.model.home)
+            if not ok:
+                continue
+            t, qs, errs, ws, margins = self._pinv_lap(path, q0)
+            if (len(t) == int(round(self.path_config.lap_seconds / 0.004)) + 1 and errs.max() <= REACH_POSITION_TOLERANCE
+                    and ws.min() >= REACH_MIN_MANIPULABILITY and margins.min() >= REACH_MIN_LIMIT_MARGIN):
+                return path, q0, (t, qs), True
+        warnings.warn(f"no reachable placement of the {self.path_kind} path (radius {self.path_config.radius} m) in "
+                      f"{PLACEMENT_TRIES} draws: the last one is used and info['path_reachable'] is False", stacklevel=3)
+        return path, (q0 if ok else self.model.home.copy()), None, False
+
+    def _place_obstacle(self, lap) -> None:
+        """The documented rule (class docstring): a sphere the pinv solution's elbow runs into."""
+        t, qs = lap
+        elbow = self.plant_model.joint_origins
+        e_path = np.array([elbow(q, (ELBOW_JOINT,))[0][0] for q in qs])
+        travel = np.linalg.norm(e_path - e_path[0], axis=1)
+        sphere, robot = self.obstacle, self.robot
+        zero = np.zeros(self.n)
+        for i in np.argsort(-travel)[:: max(1, len(travel) // 40)]:
+            if travel[i] < 1e-3:
+                break
+            direction = (e_path[i] - e_path[0]) / travel[i]
+
+            def penetration(s):
+                sphere.move(e_path[i] + s * direction)
+                robot.set_state(qs[i], zero)
+                return sphere.clearance(robot)
+
+            lo, hi = 0.0, 0.5
+            if penetration(lo) > -OBSTACLE_PENETRATION:
+                continue
+            for _ in range(30):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if penetration(mid) < -OBSTACLE_PENETRATION else (lo, mid)
+            centre = e_path[i] + lo * direction
+            sphere.move(centre)
+            robot.set_state(qs[0], zero)
+            if sphere.clearance(robot) > 0.02:
+                return
+        raise RuntimeError("could not place the obstacle by the rule (the elbow hardly moves on this path); "
+                           "use a larger radius or obstacle=False")
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        offset = np.zeros(6)
+        if options:
+            unknown = sorted(set(options) - {"initial_offset"})
+            if unknown:
+                raise ValueError(f"unknown reset option(s) {unknown}; valid: 'initial_offset'")
+            d = np.asarray(options["initial_offset"], float)
+            if d.shape not in ((3,), (6,)) or not np.all(np.isfinite(d)):
+                raise ValueError(f"initial_offset must be 3 finite values (m) or 6 (m, then a rotation vector in rad), got {options['initial_offset']}")
+            offset[: len(d)] = d
+        self.world.restore_state(self._initial_state)
+        self.path, q0, lap, self.path_reachable = self._place_path()
+        grid = np.arange(self.episode_steps * self.frame_skip + 1) * self.physics_dt
+        self._ref_p, self._ref_R, self._ref_v, self._ref_a = self.path.sample(grid)
+        if self.obstacle is not None:
+            if lap is None:
+                raise RuntimeError("the path is not reachable, so the obstacle rule (which follows the pinv solution) cannot place the sphere")
+            self._place_obstacle(lap)
+        if offset.any():
+            q0, ok = self.plant_model.inverse_kinematics(self._ref_p[0] + offset[:3], pin.exp3(offset[3:]) @ self._ref_R[0], q0)
+            if not ok:
+                raise ValueError(f"initial_offset {offset} puts the start pose out of reach")
+            qd0 = np.zeros(self.n)
+        else:
+            J = self.plant_model.jacobian(q0)
+            qd0 = J.T @ np.linalg.solve(J @ J.T, self._ref_v[0])
+        self.robot.set_state(q0, qd0)
+        if self.controller is not None:
+            self.controller.reset()
+            if self.obstacle is not None and hasattr(self.controller, "set_obstacle"):
+                self.controller.set_obstacle(self.obstacle.centre, self.obstacle.radius)
+        self._step_count = 0
+        self._unstable = False
+        self._tau_prev = None
+        self._applied = np.zeros((self.frame_skip + 1, self.n))
+        q, qd = self.robot.state()
+        obs, info = self._observe(q, qd, 0)
+        info["time"] = 0.0
+        return obs, info
+
+    # -- step ---------------------------------------------------------------------------------------
+    def step(self, action):
+        if self.path is None:
+            raise RuntimeError("call reset() before step()")
+        if self._step_count >= self.episode_steps or self._unstable:
+            raise RuntimeError("the episode has ended (truncated); call reset() before step()")
+        action = self._check_action(action)
+        ctrl, n, dt = self.controller, self.n, self.physics_dt
+        if ctrl is None:
+            command = action * self._action_scale
+        else:
+            command = action * self._action_scale if action.any() else None
+        state, apply, physics_step = self.robot.state, self.robot.apply_torque, self.world.step
+        k0 = self._step_count * self.frame_skip
+        applied = [self._tau_prev]
+        log = applied.append
+        rp, rR, rv, ra = self._ref_p, self._ref_R, self._ref_v, self._ref_a
+        sphere, contact = self.obstacle, False
+        noisy, rng = self.noisy, self.np_random
+        tau = None
+        try:
+            for k in range(k0, k0 + self.frame_skip):
+                q, qd = state()
+                if ctrl is None:
+                    tau = command
+                elif not noisy:
+                    tau = ctrl(JointState(q, qd, k * dt), CartesianReference(rp[k], rR[k], rv[k], ra[k]), command)
+                else:
+                    q_m = q + self.encoder_noise_std * rng.standard_normal(n) if self.encoder_noise_std > 0 else q
+                    qd_m = qd + self.velocity_noise_std * rng.standard_normal(n) if self.velocity_noise_std > 0 else qd
+                    tau = ctrl(JointState(q_m, qd_m, k * dt), CartesianReference(rp[k], rR[k], rv[k], ra[k]), command)
+                if noisy:
+                    disturbance = -self.viscous * qd
+                    if self.torque_noise_std > 0:
+                        disturbance = disturbance + self.torque_noise_std * rng.standard_normal(n)
+                    log(apply(tau, disturbance))
+                else:
+                    log(apply(tau))
+                physics_step()
+                if sphere is not None and not contact:
+                    contact = sphere.in_contact(self.robot)
+        except ValueError as exc:
+            if tau is not None and np.shape(tau) != (n,):
+                raise ValueError(f"the controller returned a torque of shape {np.shape(tau)}; expected ({n},)") from exc
+            raise
+        tv, saturation = self._torque_log(applied)
+        self._step_count += 1
+        q, qd = state()
+        end = min(k0 + self.frame_skip, len(rp) - 1)
+        unstable = not np.isfinite(tv) or self._diverged(q, qd)
+        if unstable:
+            obs = self._last_obs.copy()
+            info = {"position_error": np.inf, "orientation_error": np.inf, "pose_error": np.full(6, np.inf),
+                    "manipulability": np.nan, "joint_limit_margin": np.nan, "q": np.where(np.isfinite(q), q, np.nan)}
+            reward = -self.unstable_penalty
+        else:
+            obs, info = self._observe(q, qd, end)
+            reward = (-info["position_error"] / self.position_scale - info["orientation_error"] / self.orientation_scale
+                      - self.action_weight * float(action @ action) / n - self.collision_penalty * contact)
+        self._unstable = unstable
+        truncated = unstable or self._step_count >= self.episode_steps
+        info.update({"collision": contact, "torque": self._tau_prev.copy(), "torque_variation": tv, "saturation": saturation,
+                     "time": self._step_count * self.control_dt, "unstable": unstable})
+        return obs, float(reward), False, truncated, info
+
+    # -- helpers ------------------------------------------------------------------------------------
+    def _observe(self, q, qd, k):
+        """Observation and the pose part of info at physics sample k (true state; measured = noisy copy)."""
+        qm, qdm = q, qd
+        if self.encoder_noise_std > 0:
+            qm = q + self.encoder_noise_std * self.np_random.standard_normal(self.n)
+        if self.velocity_noise_std > 0:
+            qdm = qd + self.velocity_noise_std * self.np_random.standard_normal(self.n)
+        model = self.plant_model
+        p, R, J = model.ee_kinematics(q)
+        error = np.concatenate([self._ref_p[k] - p, pin.log3(self._ref_R[k] @ R.T)])
+        pm, Rm, Jm = (p, R, J) if qm is q else model.ee_kinematics(qm)
+        error_m = error if qm is q else np.concatenate([self._ref_p[k] - pm, pin.log3(self._ref_R[k] @ Rm.T)])
+        obs = np.concatenate([qm, qdm, pm, _quaternion(Rm), Jm @ qdm, self._ref_p[k], _quaternion(self._ref_R[k]),
+                              self._ref_v[k], self._ref_a[k], error_m]).astype(np.float32)
+        self._last_obs = obs
+        info = {"position_error": float(np.linalg.norm(error[:3])), "orientation_error": float(np.linalg.norm(error[3:])),
+                "pose_error": error, "manipulability": manipulability(J),
+                "joint_limit_margin": joint_limit_margin(q, model.lower, model.upper), "q": q.copy(),
+                "path_reachable": bool(self.path_reachable)}
+        if self.obstacle is not None:
+            info["obstacle_clearance"] = self.obstacle.clearance(self.robot)
+        if self.controller is not None and getattr(self.controller, "diagnostics", None) is not None:
+            info["controller"] = dict(self.controller.diagnostics)
+        return obs, info

@@ -1,0 +1,72 @@
+"""Kinematic quantities of the notes as pure functions of arrays (no model, no simulator).
+
+Orientation errors are the axis-angle of R̄Rᵀ in the world frame (the repo's convention); the arm angle is
+the swivel angle ψ of the shoulder–elbow–wrist plane about the shoulder–wrist line.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+
+def orientation_error(R_d: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """e_O = ϑ r, the axis-angle of R̄Rᵀ (world frame, rad): R̄ = exp([e_O]) R."""
+    return pin.log3(R_d @ R.T)
+
+
+def pose_error(p_d, R_d, p, R) -> np.ndarray:
+    """x̃ = [p̄ − p; e_O] (m; rad)."""
+    return np.concatenate([p_d - p, orientation_error(R_d, R)])
+
+
+def manipulability(J: np.ndarray) -> float:
+    """w(q) = √det(J Jᵀ) of the 6×n geometric Jacobian (0 at a singularity)."""
+    return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
+
+
+def joint_limit_margin(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> float:
+    """min over joints of min(q − q_m, q_M − q)/(q_M − q_m): 0.5 at mid-range, 0 at a limit, < 0 beyond
+    (joints without finite limits are skipped; inf if none has them)."""
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    if not finite.any():
+        return float("inf")
+    q, lo, hi = q[finite], lower[finite], upper[finite]
+    return float(np.min(np.minimum(q - lo, hi - q) / (hi - lo)))
+
+
+def joint_limit_objective(q, lower, upper) -> tuple[float, np.ndarray]:
+    """w(q) = −1/(2n) Σ ((q_i − q̄_i)/(q_iM − q_im))², q̄_i the mid-range, and its gradient ∂w/∂q (notes, ch. 1)."""
+    mid, span = 0.5 * (lower + upper), upper - lower
+    r = (q - mid) / span
+    n = len(q)
+    return float(-np.sum(r * r) / (2 * n)), -r / (span * n)
+
+
+def arm_angle(S: np.ndarray, E: np.ndarray, W: np.ndarray, v: np.ndarray) -> float:
+    """ψ: the angle, about u = (W − S)/‖W − S‖, from the reference plane (S, W, v) to the arm plane (S, E, W).
+
+    ψ = atan2(u·(v × b), v·b − (v·u)(u·b)), b = E − S; undefined where the elbow lies on the shoulder–wrist
+    line (b ∥ u) or where u ∥ v: the arm angle's own (algorithmic) singularities."""
+    return arm_angle_and_jacobian(S, E, W, v)[0]
+
+
+def arm_angle_and_jacobian(S, E, W, v, J_S=None, J_E=None, J_W=None):
+    """ψ (see arm_angle) and, given the 3×n linear Jacobians of the three points, J_ψ = ∂ψ/∂q (n,), plus the
+    conditioning number x² + y² of the atan2 (→ 0 at the arm angle's singularities)."""
+    a, b = W - S, E - S
+    na = np.sqrt(a @ a)
+    u = a / na
+    vxb = np.cross(v, b)
+    vu, ub = v @ u, u @ b
+    y = u @ vxb
+    x = v @ b - vu * ub
+    psi = float(np.arctan2(y, x))
+    r2 = x * x + y * y
+    if J_S is None:
+        return psi, None, r2
+    da, db = J_W - J_S, J_E - J_S
+    du = (da - np.outer(u, u @ da)) / na
+    dy = vxb @ du + np.cross(u, v) @ db
+    dx = v @ db - (v @ du) * ub - vu * (b @ du + u @ db)
+    return psi, (x * dy - y * dx) / r2, r2
