@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from baselines import gains as G
 from robot_envs.control import CartesianReference, JointState, build_config, per_joint
-from robot_envs.model.kinematics import arm_angle_and_jacobian, joint_limit_objective, manipulability
+from robot_envs.model.kinematics import joint_limit_objective, manipulability
 
 Vector = Optional[Sequence[float]]
 
@@ -143,11 +143,14 @@ class CLIKWeighted(_CLIK):
 @dataclass(frozen=True)
 class DLSGains(CLIKGains):
     """damping_max λ_max (m or rad, at w = 0) and manipulability_threshold w₀: λ² = λ_max²(1 − (w/w₀)²) below w₀,
-    0 above (Nakamura & Hanafusa; Chiaverini); limit_velocity on by default (q̇_r kept within the limits)."""
+    0 above (Nakamura & Hanafusa; Chiaverini). limit_velocity is on by default, at 0.9 of the limits: beyond
+    the workspace the task error, and K x̃ with it, grows without bound, and damping alone bounds ‖q̇_r‖ only
+    by ‖x̄̇ + K x̃‖/(2λ); the margin covers the inner loop's overshoot of q̇_r."""
 
     damping_max: float = 0.1
     manipulability_threshold: float = 0.03
     limit_velocity: bool = True
+    velocity_fraction: float = 0.9
 
 
 class CLIKDampedLeastSquares(_CLIK):
@@ -175,18 +178,21 @@ OBJECTIVES = ("manipulability", "joint_limits", "obstacle")
 @dataclass(frozen=True)
 class NullSpaceGains(CLIKGains):
     """objective w(q): "manipulability" (√det JJᵀ), "joint_limits" (−1/(2n) Σ((q_i − q̄_i)/(q_iM − q_im))²) or
-    "obstacle" (the smallest distance from the arm's control points to the obstacle's surface, the obstacle
-    given by the env through set_obstacle); k0: the gain of q̇₀ = k₀ ∂w/∂q (default per objective);
-    control_joints: arm joints whose origins, and the midpoints between consecutive ones, are the obstacle
-    objective's control points (default: all but the first two)."""
+    "obstacle" (w = −(d₀/3)(1 − d/d₀)³ for d < d₀, else 0, d the smallest distance from the arm's control
+    points to the obstacle's surface: the notes' distance objective, active only within the influence
+    distance d₀ so that the elbow is not pushed away for ever; the obstacle is given by the env through
+    set_obstacle); k0: the gain of q̇₀ = k₀ ∂w/∂q (default per objective); control_joints: arm joints whose
+    origins, and the midpoints between consecutive ones, are the control points (default: all but the first
+    two); influence_distance d₀ (m)."""
 
     objective: str = "manipulability"
     k0: Optional[float] = None
     control_joints: Optional[tuple] = None
+    influence_distance: float = 0.2
 
 
 #: Default k₀ per objective (chosen on the default circle, Panda; `robot-envs evaluate` reports the effect).
-DEFAULT_K0 = {"manipulability": 20.0, "joint_limits": 20.0, "obstacle": 5.0}
+DEFAULT_K0 = {"manipulability": 20.0, "joint_limits": 20.0, "obstacle": 100.0}
 
 
 class CLIKNullSpace(CLIKPseudoInverse):
@@ -201,6 +207,8 @@ class CLIKNullSpace(CLIKPseudoInverse):
         self.k0 = DEFAULT_K0[g.objective] if g.k0 is None else float(g.k0)
         if not self.k0 >= 0:
             raise ValueError(f"k0 must be >= 0, got {self.k0}")
+        if not g.influence_distance > 0:
+            raise ValueError(f"influence_distance must be > 0 m, got {g.influence_distance}")
         joints = g.control_joints if g.control_joints is not None else tuple(range(2, self.n))
         self.control_joints = tuple(int(j) for j in joints)
         if not all(0 <= j < self.n for j in self.control_joints):
@@ -235,8 +243,12 @@ class CLIKNullSpace(CLIKPseudoInverse):
         d = points - centre
         dist = np.linalg.norm(d, axis=1)
         i = int(np.argmin(dist))
-        self.diagnostics["obstacle_clearance"] = float(dist[i] - radius)
-        return (d[i] / dist[i]) @ jacobians[i]
+        clearance = float(dist[i] - radius)
+        self.diagnostics["control_point_clearance"] = clearance
+        d0 = self.gains.influence_distance
+        if clearance >= d0:
+            return np.zeros(self.n)
+        return (1.0 - clearance / d0) ** 2 * ((d[i] / dist[i]) @ jacobians[i])
 
     def joint_velocity(self, q, J, xd):
         jjt_inv_j = np.linalg.solve(J @ J.T, J)
@@ -285,8 +297,7 @@ class CLIKAugmented(_CLIK):
 
     def arm_angle(self, q):
         """(ψ, J_ψ, conditioning x² + y²) at q."""
-        points, jac = self.model.joint_origins(q, self.gains.arm_joints)
-        return arm_angle_and_jacobian(*points, self.axis, *jac)
+        return self.model.arm_angle(q, self.gains.arm_joints, self.axis)
 
     def joint_velocity(self, q, J, xd):
         psi, j_psi, _ = self.arm_angle(q)

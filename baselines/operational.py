@@ -97,7 +97,8 @@ class OSCPDGravity:
 class OSCInverseDynamicsGains:
     """omega_n (rad/s), zeta: spec of the task error dynamics ẍ̃ + K_D ẋ̃ + K_P x̃ = 0 (K_P = ω_n², K_D = 2ζω_n,
     default the robot's); kp, kd: explicit overrides (1/s², 1/s; scalar or 6-vector); posture: q₀ of the
-    null-space term (default the robot's home); null_omega_n (rad/s): its spec, default ω_n/2."""
+    null-space term (default the robot's home); null_omega_n (rad/s): its spec, default ω_n/4 (a slow pull: from an
+    elbow swung 1 rad away, ω_n/2 drives the Panda's joints past their velocity limits)."""
 
     omega_n: Optional[float] = None
     zeta: Optional[float] = None
@@ -125,7 +126,7 @@ class OSCInverseDynamics:
         self.posture = model.home.copy() if g.posture is None else np.asarray(g.posture, float)
         if self.posture.shape != (self.n,):
             raise ValueError(f"posture must have {self.n} values, got shape {self.posture.shape}")
-        wn = s.omega_n / 2 if g.null_omega_n is None else float(g.null_omega_n)
+        wn = s.omega_n / 4 if g.null_omega_n is None else float(g.null_omega_n)
         self.kp_null, self.kd_null = wn * wn, 2 * s.zeta * wn
         self._pin, self._data = model.pin_model, model.data
         self.reset()

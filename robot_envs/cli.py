@@ -18,15 +18,40 @@ def _csv(kind):
 
 
 def _evaluate(args) -> int:
-    from robot_envs.evaluation import EvalConfig, evaluate
+    import os
 
-    config = EvalConfig(episode_seconds=args.episode_seconds, out_dir=args.out, workers=args.workers, plot=not args.no_plot,
-                        omega_n=args.omega_n, zeta=args.zeta)
-    for name in ("controllers", "robots", "cases", "seeds"):
-        value = getattr(args, name)
-        if value:
-            setattr(config, name, value)
-    evaluate(config)
+    from robot_envs import cartesian_evaluation as cart
+    from robot_envs import evaluation as joint
+    from robot_envs.control import JOINT_CONTROLLERS
+
+    envs = ("joint", "cartesian") if args.env == "all" else (args.env,)
+    if args.env == "all" and args.cases:
+        unknown = [c for c in args.cases if c not in joint.CASES and c not in cart.CASES]
+        if unknown:
+            raise ValueError(f"unknown case(s) {unknown}; JointTracking: {', '.join(joint.CASES)}; CartesianTracking: {', '.join(cart.CASES)}")
+    if args.env == "all" and args.controllers:
+        unknown = [c for c in args.controllers if c not in JOINT_CONTROLLERS and c not in cart.LABELS]
+        if unknown:
+            raise ValueError(f"unknown controller(s) {unknown}; JointTracking: {', '.join(JOINT_CONTROLLERS)}; "
+                             f"CartesianTracking: {', '.join(cart.LABELS)}")
+    for env in envs:
+        if env == "joint":
+            config = joint.EvalConfig(episode_seconds=args.episode_seconds, out_dir=args.out, workers=args.workers,
+                                      plot=not args.no_plot, omega_n=args.omega_n, zeta=args.zeta)
+            allowed = {"controllers": JOINT_CONTROLLERS, "cases": joint.CASES}
+        else:
+            config = cart.CartesianEvalConfig(out_dir=os.path.join(args.out, "cartesian"), workers=args.workers,
+                                              plot=not args.no_plot, omega_n=args.omega_n, zeta=args.zeta)
+            allowed = {"controllers": cart.LABELS, "cases": cart.CASES}
+        for name in ("controllers", "robots", "cases", "seeds"):
+            value = getattr(args, name)
+            if value and args.env == "all" and name in allowed:
+                value = tuple(v for v in value if v in allowed[name])
+                if not value:
+                    continue
+            if value:
+                setattr(config, name, value)
+        (joint.evaluate if env == "joint" else cart.evaluate)(config)
     return 0
 
 
@@ -55,6 +80,7 @@ def _gains(args) -> int:
     import numpy as np
 
     import baselines
+    from robot_envs.control import JOINT_CONTROLLERS
     from robot_envs.model import RobotModel
     from robot_envs.robots import ROBOT_NAMES
 
@@ -69,7 +95,7 @@ def _gains(args) -> int:
         coupling = np.linalg.eigvals(np.linalg.solve(model.inertia_matrix(model.home), np.diag(b))).real
         print(f"## {robot}  (max dt·eig(B(q)⁻¹K_D) of the decentralized loops along 10 default references: {number:.2f}; < 2 is stable;"
               f" eig(B(q₀)⁻¹ diag B(q₀)) from {coupling.min():.2f} to {coupling.max():.1f}: 1 would be decoupled)")
-        for name in baselines.CONTROLLERS:
+        for name in JOINT_CONTROLLERS:
             ctrl = baselines.make(name, model, args.dt)
             spec = ctrl.spec
             parts = [f"ω_n={spec.omega_n:g} rad/s ζ={spec.zeta:g}"]
@@ -87,12 +113,15 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
 
     ev = sub.add_parser("evaluate", help="run every baseline on every registered env; table, JSON, CSV, plots under runs/")
-    ev.add_argument("--controllers", type=_csv(str), help="comma-separated (default: all)")
-    ev.add_argument("--robots", type=_csv(str), help="comma-separated (default: panda,kuka_iiwa,panda_pybullet_data)")
-    ev.add_argument("--cases", type=_csv(str), help="comma-separated: nominal,payload,regulation (default: all)")
+    ev.add_argument("--env", choices=("all", "joint", "cartesian"), default="all",
+                    help="JointTracking-v0 (results in --out), CartesianTracking-v0 (in --out/cartesian), or both (default)")
+    ev.add_argument("--controllers", type=_csv(str), help="comma-separated (default: all; clik_nullspace:<objective> for Cartesian)")
+    ev.add_argument("--robots", type=_csv(str), help="comma-separated (default: panda,kuka_iiwa,panda_pybullet_data; Cartesian: panda,kuka_iiwa)")
+    ev.add_argument("--cases", type=_csv(str), help="comma-separated (default: all): joint nominal,payload,regulation; "
+                    "Cartesian nominal,elbow_out,elbow_far,obstacle,regulation,out_of_reach")
     ev.add_argument("--seeds", type=_csv(int), help="comma-separated ints (default: 0,1,2)")
     ev.add_argument("--episode-seconds", type=float, default=10.0,
-                    help="episode length for nominal and payload (payload is measured over the last half); regulation runs 3 s")
+                    help="JointTracking: episode length for nominal and payload (payload is measured over the last half); regulation runs 3 s")
     ev.add_argument("--workers", type=int, default=2)
     ev.add_argument("--omega-n", type=float, help="closed-loop ω_n (rad/s) for every controller (default: each robot's spec)")
     ev.add_argument("--zeta", type=float, help="closed-loop ζ for every controller (default: each robot's spec)")

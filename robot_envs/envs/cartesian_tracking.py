@@ -74,7 +74,9 @@ class CartesianTrackingEnv(ArmEnv):
     1 mm of the path, with manipulability ≥ 0.01 and joint-limit margin ≥ 0.02 (else a warning, and
     `info["path_reachable"]` is False). The orientation is the home orientation (constant unless
     orientation_amplitude > 0). The arm starts on the path: q(0) solves the inverse kinematics of x̄(0) from
-    the home posture (minimum-norm Newton steps), q̇(0) = J†(q(0)) x̄̇(0). `reset(options={"initial_offset": d})`
+    the home posture (minimum-norm Newton steps) — or, with `initial_arm_angle=ψ₀`, that solution moved along
+    its self-motion to the arm angle ψ₀ (see RobotModel.arm_angle; ≈ 0 at the Panda's home) — and
+    q̇(0) = J†(q(0)) x̄̇(0). `reset(options={"initial_offset": d})`
     starts at the inverse kinematics of x̄(0) displaced by d (3 values: position, m; or 6: position and a
     rotation vector, rad) at rest instead.
 
@@ -95,7 +97,7 @@ class CartesianTrackingEnv(ArmEnv):
     (√det JJᵀ of the 6×n geometric Jacobian at the measured q), `joint_limit_margin` (min over joints of
     min(q − q_m, q_M − q)/(q_M − q_m)), `collision` (a robot–obstacle contact in any physics step of the step),
     `obstacle_clearance` (m, signed distance arm–sphere at the end of the step; only with obstacle=True),
-    `q` (rad), `torque`, `torque_variation`, `saturation`, `time`, `unstable` (as in JointTracking),
+    `q` (rad), `qd` (rad/s), `torque`, `torque_variation`, `saturation`, `time`, `unstable` (as in JointTracking),
     `path_reachable` (bool), `controller` (the controller's diagnostics, e.g. DLS damping, arm angle).
 
     ## Arguments
@@ -110,6 +112,7 @@ class CartesianTrackingEnv(ArmEnv):
     | cycles | 3 | laps per episode |
     | path_kwargs | None | more fields of `robot_envs.cartesian_paths.PathConfig` (plane, placement_spread, orientation_amplitude, orientation_axis, via_points) |
     | obstacle, obstacle_radius | False, 0.05 | the sphere obstacle (m) |
+    | initial_arm_angle | None | ψ₀ (rad) of the start posture (7-joint arms); None: the inverse kinematics from home |
     | physics_dt, control_dt | 0.001, 0.02 | s |
     | residual_scale | 0.1 | fraction of the velocity limits (kinematic) or effort limits (torque) |
     | payload_mass, model_mass_error, viscous_friction, coulomb_friction, torque_noise_std, encoder_noise_std, velocity_noise_std | 0 | as in JointTracking-v0 |
@@ -133,6 +136,7 @@ class CartesianTrackingEnv(ArmEnv):
         path_kwargs: dict | None = None,
         obstacle: bool = False,
         obstacle_radius: float = 0.05,
+        initial_arm_angle: float | None = None,
         physics_dt: float = 1e-3,
         control_dt: float = 0.02,
         residual_scale: float = 0.1,
@@ -161,6 +165,9 @@ class CartesianTrackingEnv(ArmEnv):
             raise ValueError(f"position_scale and orientation_scale must be > 0, got {position_scale}, {orientation_scale}")
         if not collision_penalty >= 0:
             raise ValueError(f"collision_penalty must be >= 0, got {collision_penalty}")
+        if initial_arm_angle is not None and not np.isfinite(initial_arm_angle):
+            raise ValueError(f"initial_arm_angle must be a finite angle (rad) or None, got {initial_arm_angle}")
+        self.initial_arm_angle = initial_arm_angle
         if obstacle and not obstacle_radius > 0:
             raise ValueError(f"obstacle_radius must be > 0 m, got {obstacle_radius}")
         episode_seconds = self.path_config.cycles / self.path_config.frequency
@@ -171,6 +178,9 @@ class CartesianTrackingEnv(ArmEnv):
         if n < 6:
             self.close()
             raise ValueError(f"CartesianTracking needs an arm with at least 6 joints for a 6-D pose task; this one has {n}")
+        if initial_arm_angle is not None and n != 7:
+            self.close()
+            raise ValueError(f"initial_arm_angle needs a 7-joint arm (one redundant degree of freedom); this one has {n}")
         self.path_kind = path
         self.position_scale, self.orientation_scale = float(position_scale), float(orientation_scale)
         self.collision_penalty = float(collision_penalty)
@@ -231,12 +241,32 @@ class CartesianTrackingEnv(ArmEnv):
         n = len(qs)
         return t[:n], np.array(qs), np.array(errs), np.array(ws), np.array(margins)
 
+    def _swivel(self, q: np.ndarray, psi_target: float, steps: int = 400):
+        """Move q along its self-motion (pose fixed) until the arm angle is psi_target: augmented-Jacobian Newton
+        steps of at most 0.05 rad in ψ. Returns (q, converged)."""
+        model = self.plant_model
+        p0, R0 = model.forward_kinematics(q)
+        for _ in range(steps):
+            p, R, J = model.ee_kinematics(q)
+            psi, j_psi, _ = model.arm_angle(q)
+            dpsi = (psi_target - psi + np.pi) % (2 * np.pi) - np.pi
+            e = np.r_[p0 - p, pin.log3(R0 @ R.T), np.clip(dpsi, -0.05, 0.05)]
+            if np.linalg.norm(e) < 1e-11:
+                return q, bool(np.all(q >= model.lower) and np.all(q <= model.upper))
+            try:
+                q = q + np.linalg.solve(np.vstack([J, j_psi]), e)
+            except np.linalg.LinAlgError:
+                return q, False
+        return q, False
+
     def _place_path(self):
         p_home, R_home = self._home_pose
         for _ in range(PLACEMENT_TRIES):
             path = make_path(self.path_kind, self.np_random, p_home, R_home, self.path_config)
             p0, R0, _, _ = path.sample(np.zeros(1))
             q0, ok = self.plant_model.inverse_kinematics(p0[0], R0[0], self.model.home)
+            if ok and self.initial_arm_angle is not None:
+                q0, ok = self._swivel(q0, self.initial_arm_angle)
             if not ok:
                 continue
             t, qs, errs, ws, margins = self._pinv_lap(path, q0)
@@ -373,7 +403,10 @@ class CartesianTrackingEnv(ArmEnv):
         if unstable:
             obs = self._last_obs.copy()
             info = {"position_error": np.inf, "orientation_error": np.inf, "pose_error": np.full(6, np.inf),
-                    "manipulability": np.nan, "joint_limit_margin": np.nan, "q": np.where(np.isfinite(q), q, np.nan)}
+                    "manipulability": np.nan, "joint_limit_margin": np.nan, "q": np.where(np.isfinite(q), q, np.nan),
+                    "qd": np.where(np.isfinite(qd), qd, np.nan), "path_reachable": bool(self.path_reachable)}
+            if self.obstacle is not None:
+                info["obstacle_clearance"] = np.nan
             reward = -self.unstable_penalty
         else:
             obs, info = self._observe(q, qd, end)
@@ -403,7 +436,7 @@ class CartesianTrackingEnv(ArmEnv):
         self._last_obs = obs
         info = {"position_error": float(np.linalg.norm(error[:3])), "orientation_error": float(np.linalg.norm(error[3:])),
                 "pose_error": error, "manipulability": manipulability(J),
-                "joint_limit_margin": joint_limit_margin(q, model.lower, model.upper), "q": q.copy(),
+                "joint_limit_margin": joint_limit_margin(q, model.lower, model.upper), "q": q.copy(), "qd": qd.copy(),
                 "path_reachable": bool(self.path_reachable)}
         if self.obstacle is not None:
             info["obstacle_clearance"] = self.obstacle.clearance(self.robot)

@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from robot_envs import urdf
+from robot_envs.model.kinematics import arm_angle_and_jacobian
 from robot_envs.robots import robot_spec
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -132,6 +133,14 @@ class RobotModel:
         out = jac.copy()
         out[3:] = pin.Jlog3(rot) @ rot.T @ jac[3:]
         return out
+
+    def arm_angle(self, q: np.ndarray, joints=(1, 3, 5), axis=(0.0, 0.0, 1.0)) -> tuple[float, np.ndarray, float]:
+        """The arm (swivel) angle ψ(q) of the shoulder–elbow–wrist plane (origins of `joints`, 0-based; default
+        the Panda's and the iiwa's joints 2, 4, 6) about the shoulder–wrist line, from the plane through that
+        line and the world vector `axis`; its gradient J_ψ (n,); and the atan2's conditioning (→ 0 where ψ is
+        undefined). See robot_envs.model.kinematics.arm_angle."""
+        points, jac = self.joint_origins(q, joints)
+        return arm_angle_and_jacobian(*points, np.asarray(axis, float), *jac)
 
     def jacobian_dot_times_qdot(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """J̇(q, q̇) q̇ (6,): the classical end-effector acceleration at q̈ = 0, world-aligned."""

@@ -1,0 +1,315 @@
+"""`robot-envs evaluate` for CartesianTracking-v0: every Cartesian baseline in five cases, with the metrics of
+kinematic redundancy and operational-space control.
+
+Cases (Panda and iiwa by default; 3 seeds each):
+  nominal       default circle (r 0.10 m, 0.25 laps/s), 10 laps: accuracy and cyclic drift
+  elbow_out     default circle, 3 laps, starting with the elbow swung out (initial_arm_angle 0.3 rad, a
+                poorly manipulable self-motion posture): what the null-space objectives do with the redundancy
+  elbow_far     the same from initial_arm_angle 1.0 rad (joints 1–2 nearer their limits)
+  obstacle      default circle, 3 laps, with the sphere of the documented rule (the pinv elbow's way)
+  regulation    a fixed pose (radius 0), 6 s, starting 5 cm per axis and 0.1 rad away, at rest
+  out_of_reach  a 0.45 m line along x through the start (0.1 laps/s, 2 laps): it leaves the workspace
+                (full stretch) and passes near the base axis
+Metrics per episode:
+  rms_position, max_position (m), rms_orientation, max_orientation (rad): after the first lap (nominal,
+      elbow_out, obstacle), over the whole episode otherwise
+  min_manipulability (√det JJᵀ), min_limit_margin: over the whole episode
+  collision_steps: env steps with a robot–obstacle contact; min_clearance (m, obstacle case)
+  cyclic_drift: max over laps k ≥ 2 of ‖q(kT) − q((k−1)T)‖ (rad); first_lap_return ‖q(T) − q(0)‖
+  settle_time: regulation only: the time after which ‖p̄ − p‖ ≤ 1 mm and ‖q̇‖ < 1e-3 rad/s (s; inf: never)
+  max_speed_ratio: max over steps and joints of |q̇_i| / velocity limit_i
+  nonfinite_obs: any non-finite observation (must never happen); unstable; seconds (wall clock)
+Controller labels: the registry names, and clik_nullspace:<objective> for the three objectives (the obstacle
+objective only in the obstacle case).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+ENV_ID = "robot_envs/CartesianTracking-v0"
+LABELS = {
+    "clik_pinv": ("clik_pinv", {}),
+    "clik_weighted": ("clik_weighted", {}),
+    "clik_dls": ("clik_dls", {}),
+    "clik_nullspace:manipulability": ("clik_nullspace", {"objective": "manipulability"}),
+    "clik_nullspace:joint_limits": ("clik_nullspace", {"objective": "joint_limits"}),
+    "clik_nullspace:obstacle": ("clik_nullspace", {"objective": "obstacle"}),
+    "clik_augmented": ("clik_augmented", {}),
+    "osc_pd_gravity": ("osc_pd_gravity", {}),
+    "osc_inverse_dynamics": ("osc_inverse_dynamics", {}),
+}
+CASES = {
+    "nominal": dict(env={"cycles": 10}, options=None, after_first_lap=True),
+    "elbow_out": dict(env={"initial_arm_angle": 0.3}, options=None, after_first_lap=True),
+    "elbow_far": dict(env={"initial_arm_angle": 1.0}, options=None, after_first_lap=True),
+    "obstacle": dict(env={"obstacle": True}, options=None, after_first_lap=True),
+    "regulation": dict(env={"radius": 0.0, "frequency": 1 / 6, "cycles": 1}, options={"initial_offset": [0.05, -0.05, 0.05, 0.1, 0.0, 0.0]},
+                       after_first_lap=False),
+    "out_of_reach": dict(env={"path": "line", "radius": 0.45, "frequency": 0.1, "cycles": 2,
+                              "path_kwargs": {"plane": "xz", "placement_spread": 0.0}}, options=None, after_first_lap=False),
+}
+SETTLE_POSITION = 1e-3
+SETTLE_SPEED = 1e-3
+METRICS = ("rms_position", "max_position", "rms_orientation", "max_orientation", "min_manipulability", "min_limit_margin",
+           "collision_steps", "min_clearance", "cyclic_drift", "first_lap_return", "settle_time", "max_speed_ratio", "seconds")
+
+
+@dataclass
+class CartesianEvalConfig:
+    controllers: tuple[str, ...] = ()
+    robots: tuple[str, ...] = ("panda", "kuka_iiwa")
+    cases: tuple[str, ...] = tuple(CASES)
+    seeds: tuple[int, ...] = (0, 1, 2)
+    out_dir: str = "runs/evaluate/cartesian"
+    workers: int = 2
+    plot: bool = True
+    omega_n: float | None = None
+    zeta: float | None = None
+
+
+@dataclass
+class CartesianEpisode:
+    controller: str
+    robot: str
+    case: str
+    seed: int
+    rms_position: float
+    max_position: float
+    rms_orientation: float
+    max_orientation: float
+    min_manipulability: float
+    min_limit_margin: float
+    collision_steps: int
+    min_clearance: float
+    cyclic_drift: float
+    first_lap_return: float
+    settle_time: float
+    max_speed_ratio: float
+    nonfinite_obs: bool
+    unstable: bool
+    path_reachable: bool
+    seconds: float
+    traces: dict = field(default_factory=dict, repr=False)
+
+
+def runs_in(label: str, case: str) -> bool:
+    """The obstacle objective needs the obstacle; everything else runs everywhere."""
+    return label != "clik_nullspace:obstacle" or case == "obstacle"
+
+
+def run_episode(label: str, robot: str, case: str, seed: int, spec_overrides: dict | None = None) -> CartesianEpisode:
+    import gymnasium as gym
+
+    import robot_envs  # noqa: F401  (registers the envs in a worker process)
+
+    name, kwargs = LABELS[label]
+    spec = CASES[case]
+    env = gym.make(ENV_ID, robot=robot, controller=name, controller_kwargs={**kwargs, **(spec_overrides or {})} or None,
+                   disable_env_checker=True, **spec["env"])
+    base = env.unwrapped
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # out_of_reach is unreachable on purpose; path_reachable records it
+            _, info = env.reset(seed=seed, options=spec["options"])
+        lap_steps = int(round(base.path_config.lap_seconds / base.control_dt))
+        vmax = base.robot.limits.velocity
+        q_laps = [info["q"]]
+        t, pos, ori, w, margin, clear, speed, qd_norm = [], [], [], [], [], [], [], []
+        collisions, nonfinite = 0, False
+        start = time.perf_counter()
+        step = 0
+        while True:
+            obs, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+            step += 1
+            nonfinite |= not bool(np.all(np.isfinite(obs)))
+            t.append(info["time"])
+            pos.append(info["position_error"])
+            ori.append(info["orientation_error"])
+            w.append(info["manipulability"])
+            margin.append(info["joint_limit_margin"])
+            speed.append(float(np.nanmax(np.abs(info["qd"]) / vmax)))
+            qd_norm.append(float(np.linalg.norm(info["qd"])))
+            clear.append(info.get("obstacle_clearance", math.nan))
+            collisions += bool(info["collision"])
+            if step % lap_steps == 0:
+                q_laps.append(info["q"])
+            if terminated or truncated:
+                break
+        seconds = time.perf_counter() - start
+    finally:
+        env.close()
+    t, pos, ori = np.array(t), np.array(pos), np.array(ori)
+    unstable = bool(info["unstable"])
+    window = t > base.path_config.lap_seconds + 1e-9 if spec["after_first_lap"] else np.ones(len(t), bool)
+    if not window.any():
+        window[:] = True
+    q_laps = np.array(q_laps)
+    steps = np.linalg.norm(np.diff(q_laps, axis=0), axis=1) if len(q_laps) > 1 else np.array([])
+    settle = math.nan
+    if case == "regulation":
+        outside = np.nonzero(~((pos <= SETTLE_POSITION) & (np.array(qd_norm) < SETTLE_SPEED)))[0]
+        settle = 0.0 if len(outside) == 0 else (float(t[outside[-1]]) if outside[-1] + 1 < len(t) else math.inf)
+
+    def stat(values, fn):
+        v = np.asarray(values, float)[window]
+        return math.inf if unstable else float(fn(v))
+
+    return CartesianEpisode(
+        label, robot, case, seed,
+        rms_position=stat(pos, lambda v: np.sqrt(np.mean(v**2))), max_position=stat(pos, np.max),
+        rms_orientation=stat(ori, lambda v: np.sqrt(np.mean(v**2))), max_orientation=stat(ori, np.max),
+        min_manipulability=float(np.nanmin(w)) if np.any(np.isfinite(w)) else math.nan,
+        min_limit_margin=float(np.nanmin(margin)) if np.any(np.isfinite(margin)) else math.nan,
+        collision_steps=collisions, min_clearance=float(np.nanmin(clear)) if np.any(np.isfinite(clear)) else math.nan,
+        cyclic_drift=float(steps[1:].max()) if len(steps) > 1 and not unstable else math.nan,
+        first_lap_return=float(steps[0]) if len(steps) and not unstable else math.nan,
+        settle_time=settle, max_speed_ratio=float(np.nanmax(speed)), nonfinite_obs=nonfinite, unstable=unstable,
+        path_reachable=bool(info.get("path_reachable", True)), seconds=seconds,
+        traces={"t": t.tolist(), "position_error": pos.tolist(), "manipulability": list(map(float, w)), "limit_margin": list(map(float, margin)),
+                "clearance": list(map(float, clear)), "speed_ratio": speed},
+    )
+
+
+def _mean_ci(values):
+    from robot_envs.evaluation import _mean_ci as mean_ci
+
+    return mean_ci(values)
+
+
+def summarize(results: list[CartesianEpisode]) -> list[dict]:
+    order = list(LABELS)
+    keys = sorted({(r.robot, r.case, r.controller) for r in results}, key=lambda k: (k[0], list(CASES).index(k[1]), order.index(k[2])))
+    rows = []
+    for robot, case, label in keys:
+        group = [r for r in results if (r.robot, r.case, r.controller) == (robot, case, label)]
+        row = {"robot": robot, "case": case, "controller": label, "episodes": len(group), "unstable": sum(r.unstable for r in group),
+               "nonfinite_obs": sum(r.nonfinite_obs for r in group), "path_reachable": all(r.path_reachable for r in group)}
+        for metric in METRICS:
+            mean, ci = _mean_ci([getattr(r, metric) for r in group])
+            row[metric], row[metric + "_ci95"] = mean, ci
+        # Worst cases across seeds, for the bars.
+        row["max_cyclic_drift"] = max((r.cyclic_drift for r in group), default=math.nan)
+        row["worst_min_manipulability"] = min(r.min_manipulability for r in group)
+        row["worst_min_limit_margin"] = min(r.min_limit_margin for r in group)
+        row["max_collision_steps"] = max(r.collision_steps for r in group)
+        row["max_settle_time"] = max(r.settle_time for r in group)
+        row["max_rms_position"] = max(r.rms_position for r in group)
+        row["max_rms_orientation"] = max(r.rms_orientation for r in group)
+        row["worst_max_speed_ratio"] = max(r.max_speed_ratio for r in group)
+        rows.append(row)
+    return rows
+
+
+def _g(x, digits=3):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    if isinstance(x, float) and math.isinf(x):
+        return "inf"
+    return f"{x:.{digits}g}" if abs(x) >= 1e-2 or x == 0 else f"{x:.{digits - 1}e}"
+
+
+def format_table(rows: list[dict]) -> str:
+    head = (f"{'robot':10s} {'case':12s} {'controller':30s} {'RMS pos m':>10s} {'RMS ori':>9s} {'min w':>7s} {'margin':>7s} "
+            f"{'coll':>5s} {'drift/lap':>9s} {'settle':>6s} {'|q̇|/lim':>8s} {'unst':>4s}")
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        lines.append(f"{r['robot']:10s} {r['case']:12s} {r['controller']:30s} {_g(r['rms_position']):>10s} {_g(r['rms_orientation']):>9s} "
+                     f"{_g(r['min_manipulability']):>7s} {_g(r['min_limit_margin']):>7s} {r['max_collision_steps']:5d} "
+                     f"{_g(r['max_cyclic_drift']):>9s} {_g(r['max_settle_time']):>6s} {_g(r['worst_max_speed_ratio']):>8s} {r['unstable']:4d}")
+    return "\n".join(lines)
+
+
+def plot(results: list[CartesianEpisode], path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [("nominal", "position_error", "‖p̄ − p‖ (m)", True), ("elbow_out", "manipulability", "√det JJᵀ", False),
+              ("elbow_far", "limit_margin", "joint-limit margin", False),
+              ("obstacle", "clearance", "arm–sphere distance (m)", False), ("regulation", "position_error", "‖p̄ − p‖ (m)", True),
+              ("out_of_reach", "speed_ratio", "max |q̇_i| / limit_i", False)]
+    robots = sorted({r.robot for r in results})
+    panels = [p for p in panels if any(r.case == p[0] for r in results)]
+    if not panels:
+        return
+    fig, axes = plt.subplots(len(panels), len(robots), figsize=(7 * len(robots), 3.0 * len(panels)), squeeze=False)
+    first_seed = min(r.seed for r in results)
+    for col, robot in enumerate(robots):
+        for row, (case, key, label, log) in enumerate(panels):
+            ax = axes[row, col]
+            for r in results:
+                if (r.robot, r.case, r.seed) == (robot, case, first_seed):
+                    y = np.asarray(r.traces[key], float)
+                    (ax.semilogy if log else ax.plot)(r.traces["t"], np.maximum(y, 1e-9) if log else y, label=r.controller, lw=1)
+            if case == "obstacle":
+                ax.axhline(0.0, color="k", lw=0.8)
+            if case == "out_of_reach":
+                ax.axhline(1.0, color="k", lw=0.8)
+            ax.set_title(f"{robot} — {case} (seed {first_seed})")
+            ax.set_ylabel(label)
+            ax.grid(True, which="both", alpha=0.3)
+        axes[-1, col].set_xlabel("t (s)")
+    axes[0, 0].legend(ncol=3, fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def evaluate(config: CartesianEvalConfig = CartesianEvalConfig(), echo=print) -> list[dict]:
+    """Run the grid; print the table; write results.json, results.csv, episodes.csv and cartesian.png."""
+    from robot_envs.robots import robot_spec
+
+    labels = config.controllers or tuple(LABELS)
+    unknown = [c for c in labels if c not in LABELS]
+    if unknown:
+        raise ValueError(f"unknown Cartesian controller(s) {unknown}; choose from: {', '.join(LABELS)}")
+    bad = [c for c in config.cases if c not in CASES]
+    if bad:
+        raise ValueError(f"unknown Cartesian case(s) {bad}; choose from: {', '.join(CASES)}")
+    for robot in config.robots:
+        robot_spec(robot)
+    if config.workers < 1:
+        raise ValueError(f"workers must be >= 1, got {config.workers}")
+    if len(set(config.seeds)) != len(config.seeds):
+        raise ValueError(f"seeds must be distinct, got {config.seeds}")
+    overrides = {k: v for k, v in (("omega_n", config.omega_n), ("zeta", config.zeta)) if v is not None}
+    jobs = [(label, robot, case, seed, overrides) for robot in config.robots for case in config.cases
+            for label in labels if runs_in(label, case) for seed in config.seeds]
+    echo(f"evaluate {ENV_ID}: {len(jobs)} episodes on {config.workers} worker(s)")
+    start = time.perf_counter()
+    if config.workers > 1:
+        with ProcessPoolExecutor(config.workers) as pool:
+            results = list(pool.map(run_episode, *zip(*jobs)))
+    else:
+        results = [run_episode(*job) for job in jobs]
+    rows = summarize(results)
+    echo(format_table(rows))
+    os.makedirs(config.out_dir, exist_ok=True)
+    with open(os.path.join(config.out_dir, "results.json"), "w") as f:
+        clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()} for r in rows]
+        json.dump({"config": asdict(config), "rows": clean, "wall_seconds": time.perf_counter() - start}, f, indent=1, allow_nan=False)
+    with open(os.path.join(config.out_dir, "results.csv"), "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    with open(os.path.join(config.out_dir, "episodes.csv"), "w", newline="") as f:
+        fields = [k for k in asdict(results[0]) if k != "traces"]
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows({k: v for k, v in asdict(r).items() if k in fields} for r in results)
+    if config.plot:
+        plot(results, os.path.join(config.out_dir, "cartesian.png"))
+    echo(f"wrote {config.out_dir}/results.json, results.csv, episodes.csv" + (", cartesian.png" if config.plot else "")
+         + f" in {time.perf_counter() - start:.0f} s")
+    return rows

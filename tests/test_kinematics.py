@@ -1,0 +1,247 @@
+"""Kinematics of redundancy as pure functions and model methods (no simulator): orientation error,
+manipulability, joint-limit margin and objective, the arm angle and its Jacobian, the Cartesian paths,
+inverse kinematics, and the algebra of the CLIK and operational-space laws."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from baselines.kinematic import CLIKAugmented, CLIKDampedLeastSquares, CLIKNullSpace, CLIKPseudoInverse, CLIKWeighted
+from baselines.operational import OSCPDGravity, task_inertia
+from robot_envs.cartesian_paths import PATHS, PathConfig, make_path
+from robot_envs.control import CartesianReference, JointState
+from robot_envs.model import RobotModel
+from robot_envs.model.kinematics import (arm_angle, joint_limit_margin, joint_limit_objective, manipulability,
+                                         orientation_error)
+
+H = 1e-6
+
+
+@pytest.fixture(scope="module", params=["panda", "kuka_iiwa"])
+def model(request):
+    return RobotModel.from_urdf(request.param)
+
+
+def random_q(model, rng, spread=0.4):
+    return np.clip(model.home + rng.uniform(-spread, spread, model.nq), model.lower + 0.05, model.upper - 0.05)
+
+
+def test_orientation_error_is_the_rotation_vector_of_rd_rt():
+    rng = np.random.default_rng(0)
+    R = pin.exp3(rng.normal(size=3))
+    e = np.array([0.3, -0.2, 0.5])
+    np.testing.assert_allclose(orientation_error(pin.exp3(e) @ R, R), e, atol=1e-12)
+    assert np.allclose(orientation_error(R, R), 0)
+
+
+def test_manipulability_is_the_product_of_singular_values_and_vanishes_at_rank_loss(model):
+    J = model.jacobian(random_q(model, np.random.default_rng(1)))
+    assert manipulability(J) == pytest.approx(np.prod(np.linalg.svd(J, compute_uv=False)), rel=1e-10)
+    J[:, :] = J[:, :1] @ np.ones((1, J.shape[1]))  # rank 1
+    assert manipulability(J) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_joint_limit_margin():
+    lo, hi = np.array([-1.0, 0.0, -np.inf]), np.array([1.0, 4.0, np.inf])
+    assert joint_limit_margin(np.array([0.0, 2.0, 5.0]), lo, hi) == pytest.approx(0.5)
+    assert joint_limit_margin(np.array([0.9, 2.0, 0.0]), lo, hi) == pytest.approx(0.05)
+    assert joint_limit_margin(np.array([0.0, -0.4, 0.0]), lo, hi) == pytest.approx(-0.1)
+    assert joint_limit_margin(np.zeros(1), np.array([-np.inf]), np.array([np.inf])) == np.inf
+
+
+def test_joint_limit_objective_gradient_matches_finite_differences(model):
+    q = random_q(model, np.random.default_rng(2))
+    w, grad = joint_limit_objective(q, model.lower, model.upper)
+    fd = [(joint_limit_objective(q + H * e, model.lower, model.upper)[0] - joint_limit_objective(q - H * e, model.lower, model.upper)[0]) / (2 * H)
+          for e in np.eye(model.nq)]
+    np.testing.assert_allclose(grad, fd, atol=1e-8)
+    assert joint_limit_objective(0.5 * (model.lower + model.upper), model.lower, model.upper)[0] == 0.0 > w
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_arm_angle_jacobian_matches_finite_differences(model, seed):
+    q = random_q(model, np.random.default_rng(seed))
+    psi, j_psi, cond = model.arm_angle(q)
+    fd = [(model.arm_angle(q + H * e)[0] - model.arm_angle(q - H * e)[0]) / (2 * H) for e in np.eye(model.nq)]
+    np.testing.assert_allclose(j_psi, fd, atol=1e-7)
+    assert cond > 0 and np.isfinite(psi)
+
+
+def test_arm_angle_is_invariant_to_the_first_joint_and_moves_with_the_self_motion(model):
+    """Joint 1 turns the whole arm about the vertical reference axis: ψ does not change. The self-motion
+    (null space of J) does change ψ: ψ is a valid auxiliary task (no algorithmic singularity at home)."""
+    q = model.home
+    psi, j_psi, _ = model.arm_angle(q)
+    assert abs(j_psi[0]) < 1e-12
+    J = model.jacobian(q)
+    null = np.linalg.svd(J)[2][-1]
+    assert abs(j_psi @ null) > 0.1
+    assert np.linalg.svd(np.vstack([J, j_psi]), compute_uv=False)[-1] > 0.05
+
+
+def test_arm_angle_of_a_planar_elbow():
+    S, W, v = np.zeros(3), np.array([1.0, 0, 0]), np.array([0, 0, 1.0])
+    assert arm_angle(S, np.array([0.5, 0, 0.3]), W, v) == pytest.approx(0.0)
+    assert arm_angle(S, np.array([0.5, 0.3, 0.0]), W, v) == pytest.approx(-np.pi / 2)
+    assert arm_angle(S, np.array([0.5, 0, -0.3]), W, v) == pytest.approx(np.pi)
+
+
+def test_ee_kinematics_and_joint_origins(model):
+    q = random_q(model, np.random.default_rng(3))
+    p, R, J = model.ee_kinematics(q)
+    p2, R2 = model.forward_kinematics(q)
+    np.testing.assert_allclose(p, p2, atol=1e-14)
+    np.testing.assert_allclose(J, model.jacobian(q), atol=1e-14)
+    points, jac = model.joint_origins(q, (1, 3, 5))
+    fd = np.stack([(model.joint_origins(q + H * e, (1, 3, 5))[0] - model.joint_origins(q - H * e, (1, 3, 5))[0]) / (2 * H)
+                   for e in np.eye(model.nq)], axis=-1)
+    np.testing.assert_allclose(jac, fd, atol=1e-8)
+
+
+def test_inverse_kinematics_reaches_a_pose(model):
+    p, R = model.forward_kinematics(model.home)
+    target_p, target_R = p + np.array([0.03, -0.05, 0.04]), pin.exp3(np.array([0.1, 0.0, -0.1])) @ R
+    q, ok = model.inverse_kinematics(target_p, target_R, model.home)
+    assert ok
+    pq, Rq = model.forward_kinematics(q)
+    assert np.linalg.norm(pq - target_p) < 1e-10 and np.linalg.norm(orientation_error(target_R, Rq)) < 1e-10
+
+
+@pytest.mark.parametrize("kind", PATHS)
+def test_paths_are_periodic_and_their_derivatives_are_consistent(kind):
+    config = PathConfig(orientation_amplitude=0.2)
+    path = make_path(kind, np.random.default_rng(0), np.array([0.5, 0.0, 0.4]), np.eye(3), config)
+    dt = 1e-4
+    t = np.arange(0, config.lap_seconds + dt / 2, dt)
+    p, R, v, a = path.sample(t)
+    np.testing.assert_allclose(p[0], p[-1], atol=1e-12)
+    np.testing.assert_allclose(R[0], R[-1], atol=1e-12)
+    np.testing.assert_allclose(np.gradient(p, dt, axis=0)[1:-1], v[1:-1, :3], atol=1e-6)
+    np.testing.assert_allclose(np.gradient(v, dt, axis=0)[1:-1], a[1:-1], atol=2e-3 if kind == "random" else 1e-5)
+    omega = np.array([pin.log3(R[i + 1] @ R[i].T) / dt for i in range(len(t) - 1)])
+    np.testing.assert_allclose(omega, 0.5 * (v[1:, 3:] + v[:-1, 3:]), atol=1e-6)
+    if kind == "circle":
+        centre = p[:-1].mean(axis=0)  # one lap without the repeated end point
+        np.testing.assert_allclose(np.linalg.norm(p - centre, axis=1), config.radius, atol=1e-6)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"radius": -0.1}, "radius"), ({"frequency": 0.0}, "frequency"), ({"cycles": 0}, "cycles"), ({"cycles": 1.5}, "cycles"),
+    ({"plane": "ab"}, "plane"), ({"orientation_axis": (0, 0, 0)}, "orientation_axis"), ({"via_points": 2}, "via_points"),
+])
+def test_path_config_rejects_bad_values(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        PathConfig(**kwargs)
+
+
+def test_unknown_path_kind_names_the_choices():
+    with pytest.raises(ValueError, match="circle, lemniscate, line, random"):
+        make_path("spiral", np.random.default_rng(0), np.zeros(3), np.eye(3))
+
+
+# -- the laws' algebra -------------------------------------------------------------------------------------
+def _reference(model, q, xd):
+    p, R = model.forward_kinematics(q)
+    return CartesianReference(p, R, xd, np.zeros(6))
+
+
+def _qd_r(controller, model, q, xd):
+    """The controller's q̇_r for a zero pose error and commanded task velocity xd, from a fresh reset."""
+    controller.reset()
+    controller(JointState(q, np.zeros(model.nq), 0.0), _reference(model, q, xd))
+    return controller.qd_r
+
+
+def test_clik_variants_realise_the_task_velocity(model):
+    q = random_q(model, np.random.default_rng(4), 0.2)
+    xd = np.array([0.05, -0.02, 0.03, 0.1, -0.05, 0.02])
+    J = model.jacobian(q)
+    for cls in (CLIKPseudoInverse, CLIKWeighted, CLIKNullSpace, CLIKAugmented):
+        qd = _qd_r(cls(model, 1e-3), model, q, xd)
+        np.testing.assert_allclose(J @ qd, xd, atol=1e-10, err_msg=cls.__name__)
+
+
+def test_weighted_pseudo_inverse_minimises_the_kinetic_energy(model):
+    q = random_q(model, np.random.default_rng(5), 0.2)
+    xd = np.array([0.05, -0.02, 0.03, 0.1, -0.05, 0.02])
+    B, J = model.inertia_matrix(q), model.jacobian(q)
+    qd_w = _qd_r(CLIKWeighted(model, 1e-3), model, q, xd)
+    qd_p = _qd_r(CLIKPseudoInverse(model, 1e-3), model, q, xd)
+    null = np.linalg.svd(J)[2][-1]
+    energies = [(qd_w + s * null) @ B @ (qd_w + s * null) for s in (-0.1, -0.01, 0.01, 0.1)]
+    assert qd_w @ B @ qd_w < min(energies) and qd_w @ B @ qd_w < qd_p @ B @ qd_p
+    assert np.linalg.norm(qd_p) < np.linalg.norm(qd_w)
+
+
+def test_dls_equals_pinv_away_from_singularities_and_damps_near_them(model):
+    q = random_q(model, np.random.default_rng(6), 0.2)
+    xd = np.array([0.05, -0.02, 0.03, 0.1, -0.05, 0.02])
+    dls = CLIKDampedLeastSquares(model, 1e-3, limit_velocity=False)
+    np.testing.assert_allclose(_qd_r(dls, model, q, xd), _qd_r(CLIKPseudoInverse(model, 1e-3), model, q, xd), atol=1e-12)
+    assert dls.diagnostics["damping"] == 0.0
+    stretched = model.home.copy()
+    stretched[1:] = 0.0  # arm straight up: a kinematic singularity
+    assert manipulability(model.jacobian(stretched)) < 1e-6
+    qd = _qd_r(dls, model, stretched, xd)
+    assert dls.diagnostics["damping"] == pytest.approx(dls.gains.damping_max, rel=1e-3)
+    assert np.all(np.isfinite(qd)) and np.linalg.norm(qd) <= np.linalg.norm(xd) / (2 * dls.gains.damping_max) + 1e-9
+
+
+def test_null_space_term_does_not_disturb_the_task_and_climbs_the_objective(model):
+    q = random_q(model, np.random.default_rng(7), 0.3)
+    J = model.jacobian(q)
+    for objective in ("manipulability", "joint_limits"):
+        ctrl = CLIKNullSpace(model, 1e-3, objective=objective)
+        qd0 = _qd_r(ctrl, model, q, np.zeros(6))
+        np.testing.assert_allclose(J @ qd0, 0, atol=1e-10)
+        w = (lambda x: manipulability(model.jacobian(x))) if objective == "manipulability" else (
+            lambda x: joint_limit_objective(x, model.lower, model.upper)[0])
+        assert w(q + 1e-4 * qd0) > w(q), objective
+
+
+def test_null_space_obstacle_objective_needs_an_obstacle_and_pushes_away(model):
+    q = model.home
+    ctrl = CLIKNullSpace(model, 1e-3, objective="obstacle")
+    with pytest.raises(RuntimeError, match="obstacle=True"):
+        _qd_r(ctrl, model, q, np.zeros(6))
+    elbow = model.joint_origins(q, (3,))[0][0]
+    ctrl.set_obstacle(elbow + np.array([0.0, 0.12, 0.0]), 0.05)
+    qd0 = _qd_r(ctrl, model, q, np.zeros(6))
+    moved = model.joint_origins(q + 1e-3 * qd0, (3,))[0][0]
+    assert moved[1] < elbow[1]  # the elbow moves away from the sphere (in −y)
+    ctrl.set_obstacle(elbow + np.array([0.0, 2.0, 0.0]), 0.05)
+    np.testing.assert_allclose(_qd_r(ctrl, model, q, np.zeros(6)), 0, atol=1e-12)  # beyond the influence distance
+
+
+def test_augmented_holds_the_arm_angle_and_damps_at_algorithmic_singularities(model):
+    q = random_q(model, np.random.default_rng(8), 0.2)
+    ctrl = CLIKAugmented(model, 1e-3)
+    xd = np.array([0.05, -0.02, 0.03, 0.1, -0.05, 0.02])
+    qd = _qd_r(ctrl, model, q, xd)
+    assert abs(model.arm_angle(q)[1] @ qd) < 1e-10  # ψ̇ = K_ψ(ψ̄ − ψ) = 0 at the start
+    assert ctrl.diagnostics["algorithmic_singularity"] is False
+    huge = CLIKAugmented(model, 1e-3, singular_threshold=10.0)
+    _qd_r(huge, model, q, xd)
+    assert huge.singular_steps == 1 and np.isfinite(huge.qd_r).all()
+
+
+def test_osc_null_space_damping_is_dissipative_and_invisible_to_the_task(model):
+    rng = np.random.default_rng(9)
+    q, qd = random_q(model, rng, 0.3), rng.normal(size=model.nq)
+    ctrl = OSCPDGravity(model, 1e-3)
+    p, R, J = model.ee_kinematics(q)
+    ref = CartesianReference(p, R, np.zeros(6), np.zeros(6))
+    no_damping = OSCPDGravity(model, 1e-3, null_damping=0.0)
+    tau_n = ctrl(JointState(q, qd, 0.0), ref) - no_damping(JointState(q, qd, 0.0), ref)
+    B = model.inertia_matrix(q)
+    j_bar = np.linalg.solve(B, J.T) @ task_inertia(J, B)  # dynamically consistent inverse
+    np.testing.assert_allclose(j_bar.T @ tau_n, 0, atol=1e-9)
+    assert qd @ tau_n < 0
+
+
+def test_axis_angle_error_is_an_eigenvector_of_jlog3():
+    """Why Jᵀ K_P x̃ equals the notes' J_Aᵀ K_P x̃ for a scalar orientation stiffness: Jlog3(E)ᵀ e = e."""
+    e = np.array([0.4, -0.3, 0.8])
+    np.testing.assert_allclose(pin.Jlog3(pin.exp3(e)).T @ e, e, atol=1e-12)
