@@ -1,0 +1,239 @@
+"""robot_envs/CartesianTracking-v0 in real PyBullet: API conformance, start on the path, zero action =
+baseline, residual spaces, bad input, the obstacle rule, divergence; and the issue's closed-loop bars
+(accuracy, redundancy objectives, cyclic drift, regulation, leaving the workspace) with numeric bounds."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import gymnasium.utils.env_checker
+import numpy as np
+import pytest
+
+import robot_envs  # noqa: F401  (registers the env)
+from robot_envs.control import CARTESIAN_CONTROLLERS, CartesianReference, JointState, load_entry_point
+
+ENV_ID = "robot_envs/CartesianTracking-v0"
+LAP_STEPS = 200  # 4 s at 50 Hz
+OUT_OF_REACH = dict(path="line", radius=0.45, frequency=0.1, cycles=2, path_kwargs={"plane": "xz", "placement_spread": 0.0})
+
+
+@pytest.fixture
+def env_factory():
+    made = []
+
+    def factory(**kwargs):
+        env = gym.make(ENV_ID, **kwargs)
+        made.append(env)
+        return env
+
+    yield factory
+    for env in made:
+        env.close()
+
+
+def run(env, seed=0, options=None, action=None):
+    """Infos of a whole episode (zero action by default), with the reset info first."""
+    _, info = env.reset(seed=seed, options=options)
+    infos = [info]
+    action = np.zeros(env.action_space.shape) if action is None else action
+    while True:
+        obs, _, terminated, truncated, info = env.step(action)
+        assert terminated is False and np.all(np.isfinite(obs))
+        infos.append(info)
+        if truncated:
+            return infos
+
+
+def series(infos, key):
+    return np.array([i[key] for i in infos[1:]])
+
+
+def rms(x):
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+# -- API ----------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("controller", [None, "clik_pinv", "osc_inverse_dynamics"])
+def test_gymnasium_check_env(env_factory, controller):
+    env = env_factory(controller=controller, cycles=1)
+    env.unwrapped.action_space.seed(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the documented Box(-inf, inf) observation bounds are warned about
+        gymnasium.utils.env_checker.check_env(env.unwrapped)
+
+
+def test_sb3_check_env(env_factory):
+    from stable_baselines3.common.env_checker import check_env
+
+    check_env(env_factory(controller="clik_dls", cycles=1).unwrapped, warn=True)
+
+
+def test_spaces_and_observation_layout(env_factory):
+    env = env_factory(controller="clik_pinv")
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.shape == (52,) and env.action_space.shape == (7,)
+    u = env.unwrapped
+    q, qd = u.robot.state()
+    np.testing.assert_allclose(obs[:7], q, rtol=1e-6)
+    np.testing.assert_allclose(obs[14:17], u._ref_p[0], rtol=1e-6)  # x: p (start on the path)
+    assert obs[20] >= 0 and abs(np.linalg.norm(obs[17:21]) - 1) < 1e-6  # quaternion (x, y, z, w), w ≥ 0
+    np.testing.assert_allclose(obs[21:27], u._ref_v[0], atol=1e-6)  # ẋ = J q̇(0) = x̄̇(0)
+    np.testing.assert_allclose(obs[46:52], 0, atol=1e-6)  # pose error
+    assert info["position_error"] < 1e-9 and info["orientation_error"] < 1e-9
+
+
+def test_same_seed_same_episode_and_seeds_move_the_path(env_factory):
+    env = env_factory(controller="clik_pinv", cycles=1)
+    a = series(run(env, seed=3)[:30], "q")
+    b = series(run(env, seed=3)[:30], "q")
+    np.testing.assert_array_equal(a, b)
+    env.reset(seed=4)
+    c4 = env.unwrapped.path.centre.copy()
+    env.reset(seed=5)
+    assert np.linalg.norm(c4 - env.unwrapped.path.centre) > 1e-3
+
+
+def test_zero_action_reproduces_the_standalone_controller(env_factory):
+    """The env's inner loop is exactly: state → controller(state, x̄_k) → clip → step."""
+    for name in ("clik_nullspace", "osc_pd_gravity"):
+        env = env_factory(controller=name, cycles=1)
+        env.reset(seed=1)
+        u = env.unwrapped
+        ctrl = load_entry_point(CARTESIAN_CONTROLLERS[name])(u.model, u.physics_dt)
+        q0, qd0 = u.robot.state()
+        for _ in range(5):
+            env.step(np.zeros(7))
+        expected = u.robot.state()
+        u.robot.set_state(q0, qd0)
+        for k in range(5 * u.frame_skip):
+            q, qd = u.robot.state()
+            tau = ctrl(JointState(q, qd, k * u.physics_dt), CartesianReference(u._ref_p[k], u._ref_R[k], u._ref_v[k], u._ref_a[k]))
+            u.robot.apply_torque(tau)
+            u.world.step()
+        np.testing.assert_array_equal(u.robot.state()[0], expected[0])
+
+
+def test_residual_acts_in_the_controllers_command_space(env_factory):
+    kin = env_factory(controller="clik_pinv", cycles=1)
+    assert kin.unwrapped.command_space == "joint_velocity"
+    a = np.zeros(7)
+    a[0] = 1.0
+    kin.reset(seed=0)
+    kin.step(a)
+    u = kin.unwrapped
+    # q̇_r carries the residual a · residual_scale · velocity limit on joint 1.
+    assert u.controller.qd_r[0] == pytest.approx(u.residual_scale * u.robot.limits.velocity[0], abs=0.05)
+    dyn = env_factory(controller="osc_inverse_dynamics", cycles=1)
+    assert dyn.unwrapped.command_space == "torque"
+    np.testing.assert_allclose(dyn.unwrapped._action_scale, 0.1 * dyn.unwrapped.effort)
+    raw = env_factory(cycles=1)
+    np.testing.assert_allclose(raw.unwrapped._action_scale, raw.unwrapped.effort)
+
+
+# -- bad input ------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("kwargs, match", [
+    ({"path": "spiral"}, "circle, lemniscate, line, random"),
+    ({"controller": "computed_torque"}, "clik_pinv"),
+    ({"controller": "clik_nullspace", "controller_kwargs": {"objective": "reach"}}, "manipulability, joint_limits, obstacle"),
+    ({"controller": "clik_pinv", "controller_kwargs": {"gain": 3}}, "valid: omega_n"),
+    ({"controller_kwargs": {"k": 3}}, "without a controller"),
+    ({"radius": -1}, "radius"),
+    ({"path_kwargs": {"radius": 0.2}}, "as env arguments"),
+    ({"path_kwargs": {"plane": "uv"}}, "plane"),
+    ({"obstacle": True, "obstacle_radius": 0}, "obstacle_radius"),
+    ({"initial_arm_angle": float("nan")}, "initial_arm_angle"),
+    ({"controller": "clik_pinv", "controller_kwargs": {"k": 2000}}, "k·dt"),
+])
+def test_bad_arguments_name_the_problem(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        gym.make(ENV_ID, **kwargs)
+
+
+@pytest.mark.parametrize("options, match", [({"initial_offset": [0.1]}, "3 finite values"), ({"start": 1}, "initial_offset")])
+def test_bad_reset_options(env_factory, options, match):
+    with pytest.raises(ValueError, match=match):
+        env_factory().reset(seed=0, options=options)
+
+
+def test_obstacle_objective_without_obstacle_is_named(env_factory):
+    env = env_factory(controller="clik_nullspace", controller_kwargs={"objective": "obstacle"})
+    env.reset(seed=0)
+    with pytest.raises(RuntimeError, match="obstacle=True"):
+        env.step(np.zeros(7))
+
+
+def test_six_joint_arm_has_no_redundancy_to_use():
+    from robot_envs.robots import ROBOT_NAMES
+
+    if "ur5" not in ROBOT_NAMES:
+        pytest.skip("ur5 needs the optional example-robot-data (in the test extra)")
+    with pytest.raises(ValueError, match="7 joints"):
+        gym.make(ENV_ID, robot="ur5", controller="clik_augmented")
+    with pytest.raises(ValueError, match="7-joint"):
+        gym.make(ENV_ID, robot="ur5", initial_arm_angle=0.3)
+
+
+# -- the issue's bars -------------------------------------------------------------------------------------
+@pytest.mark.parametrize("controller", ["clik_pinv", "osc_inverse_dynamics"])
+def test_default_circle_accuracy_after_the_first_lap(env_factory, controller):
+    infos = run(env_factory(controller=controller))
+    pos, ori = series(infos, "position_error")[LAP_STEPS:], series(infos, "orientation_error")[LAP_STEPS:]
+    assert len(pos) == 2 * LAP_STEPS
+    assert rms(pos) <= 1e-3 and rms(ori) <= 0.01, (rms(pos), rms(ori))
+
+
+def test_pseudo_inverse_is_not_repeatable_and_augmented_is(env_factory):
+    """Cyclic drift ‖q(kT) − q((k−1)T)‖ over 3 laps (the README's 10-lap figure comes from `robot-envs evaluate`)."""
+    drift = {}
+    for name in ("clik_pinv", "clik_augmented"):
+        q = series(run(env_factory(controller=name)), "q")
+        ends = q[LAP_STEPS - 1::LAP_STEPS]
+        drift[name] = np.linalg.norm(np.diff(ends, axis=0), axis=1).max()
+    assert drift["clik_augmented"] <= 1e-6 and drift["clik_pinv"] >= 1e-3, drift
+
+
+def test_null_space_manipulability_raises_the_minimum_by_20_percent(env_factory):
+    w = {name: series(run(env_factory(controller=name, controller_kwargs=kw, initial_arm_angle=0.3)), "manipulability").min()
+         for name, kw in (("clik_pinv", None), ("clik_nullspace", {"objective": "manipulability"}))}
+    assert w["clik_nullspace"] >= 1.2 * w["clik_pinv"], w
+
+
+def test_null_space_joint_limits_raises_the_minimum_margin(env_factory):
+    m = {name: series(run(env_factory(controller=name, controller_kwargs=kw, initial_arm_angle=1.0)), "joint_limit_margin").min()
+         for name, kw in (("clik_pinv", None), ("clik_nullspace", {"objective": "joint_limits"}))}
+    assert m["clik_nullspace"] >= m["clik_pinv"] + 0.03, m
+
+
+def test_obstacle_rule_puts_the_sphere_in_the_pinv_elbows_way_and_null_space_avoids_it(env_factory):
+    pinv = run(env_factory(controller="clik_pinv", obstacle=True))
+    assert pinv[0]["obstacle_clearance"] > 0.02  # clear at the start
+    assert series(pinv, "collision").sum() >= 20
+    avoid = run(env_factory(controller="clik_nullspace", controller_kwargs={"objective": "obstacle"}, obstacle=True))
+    assert not series(avoid, "collision").any() and series(avoid, "obstacle_clearance").min() > 0
+    assert rms(series(avoid, "position_error")[LAP_STEPS:]) <= 1e-3
+
+
+def test_osc_pd_gravity_regulates_and_comes_to_rest_within_5_s(env_factory):
+    env = env_factory(controller="osc_pd_gravity", radius=0.0, frequency=1 / 6, cycles=1)
+    infos = run(env, options={"initial_offset": [0.05, -0.05, 0.05, 0.1, 0.0, 0.0]})
+    assert infos[0]["position_error"] > 0.08
+    t = series(infos, "time")
+    ok = (series(infos, "position_error") <= 1e-3) & (np.linalg.norm(series(infos, "qd"), axis=1) < 1e-3)
+    settled = t[np.nonzero(~ok)[0][-1] + 1]
+    assert ok[-1] and settled <= 5.0, settled
+
+
+def test_leaving_the_workspace_dls_stays_bounded_and_pinv_is_truncated_as_unstable(env_factory):
+    with pytest.warns(UserWarning, match="no reachable placement"):
+        dls = run(env_factory(controller="clik_dls", **OUT_OF_REACH))
+    limit = 2.175  # every Panda arm joint's velocity limit ≥ this
+    assert not dls[-1]["unstable"] and dls[-1]["path_reachable"] is False
+    assert np.abs(series(dls, "qd")).max() <= limit
+    assert series(dls, "manipulability").min() < 1e-3  # it did go through the stretched-arm singularity
+    assert any(i["controller"]["damping"] > 0 for i in dls[1:])
+    with pytest.warns(UserWarning):
+        pinv = run(env_factory(controller="clik_pinv", **OUT_OF_REACH))
+    assert pinv[-1]["unstable"] and len(pinv) - 1 < 1000
+    assert np.isinf(pinv[-1]["position_error"]) and np.all(np.isfinite(series(pinv[:-1], "q")))
