@@ -3,7 +3,8 @@
 Every controller here integrates a joint reference q_r from its q̇_r = (generalized inverse of J)(x̄̇ + K x̃)
 (+ null-space terms), the task error x̃ = [p̄ − p; e_O] taken on the *measured* pose (e_O the axis-angle of
 R̄Rᵀ, with the geometric Jacobian J, world-aligned), and an inner computed-torque loop tracks q_r:
-τ = B(q)(q̈_r + K_D(q̇_r − q̇) + K_P(q_r − q)) + n(q, q̇), q̈_r the backward difference of q̇_r. Their command
+τ = B(q)(q̈_r + K_D(q̇_r − q̇) + K_P(q_r − q)) + n(q, q̇), q̈_r the backward difference of q̇_r, q_r kept
+inside the joint limits. Their command
 space is the joint velocity: a residual is added to q̇_r (rad/s). Inner gains K_P = ω_n², K_D = 2ζω_n from
 the robot's spec (baselines.gains); the CLIK gain K defaults to `clik_gain_factor` × ω_n.
 """
@@ -62,6 +63,7 @@ class _CLIK:
         vmax = np.where(np.isfinite(model.velocity_limit) & (model.velocity_limit > 0), model.velocity_limit, np.inf)
         self.velocity_bound = self.gains.velocity_fraction * vmax
         self._pin, self._data = model.pin_model, model.data
+        self._lower, self._upper = model.lower, model.upper
         self.setup()
         self.reset()
 
@@ -94,7 +96,9 @@ class _CLIK:
         y = qdd_r + self.kd_joint * (qd_r - qd) + self.kp_joint * (self.q_r - q)
         tau = pin.rnea(self._pin, self._data, q, qd, y)
         self.qd_r = qd_r
-        self.q_r = self.q_r + self.dt * qd_r
+        # The reference never leaves the joint range: integrated past a limit, q_r would wind K_P(q_r − q) up
+        # against PyBullet's limit constraint (the arm then leaves the limit violently).
+        self.q_r = np.minimum(np.maximum(self.q_r + self.dt * qd_r, self._lower), self._upper)
         return tau
 
 

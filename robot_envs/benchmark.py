@@ -1,7 +1,7 @@
 """`robot-envs bench`: env speed as ratios measured in one run.
 
-1. The env (default JointTracking-v0 + computed_torque, 20 physics steps per env step) runs N steps with
-   zero actions; every torque it sent to PyBullet is read back from `step_torques` after each step.
+1. The env (default JointTracking-v0 + computed_torque, or CartesianTracking-v0 + clik_pinv, 20 physics
+   steps per env step) runs N steps with zero actions; every torque it sent to PyBullet is read back from `step_torques` after each step.
 2. Bare physics: the same world (same URDF, velocity motors disabled, damping zeroed, same start state)
    replays those torques with one setJointMotorControlArray + stepSimulation per physics step.
 3. Where panda-gym is installed, PandaReach-v3 (20 physics steps per env step, no model-based control)
@@ -34,12 +34,20 @@ class BenchConfig:
 
 
 def _make_env(config: BenchConfig):
+    import math
+
     import gymnasium as gym
 
     import robot_envs  # noqa: F401
 
+    seconds = config.steps * config.control_dt
+    if config.env_id == "robot_envs/CartesianTracking-v0":
+        # Its episode is a whole number of laps (default 0.25 laps/s): enough laps to hold the steps.
+        length = {"cycles": max(1, math.ceil(seconds * 0.25 - 1e-9))}
+    else:
+        length = {"episode_seconds": seconds}
     return gym.make(config.env_id, robot=config.robot, controller=config.controller, control_dt=config.control_dt,
-                    episode_seconds=config.steps * config.control_dt, disable_env_checker=True)
+                    disable_env_checker=True, **length)
 
 
 def _time_env(env, steps: int):

@@ -58,8 +58,11 @@ def _evaluate(args) -> int:
 def _bench(args) -> int:
     from robot_envs.benchmark import BenchConfig, bench
 
-    controller = None if args.controller in ("none", "") else args.controller
-    bench(BenchConfig(robot=args.robot, controller=controller, steps=args.steps, repeats=args.repeats, peer=not args.no_peer, out_dir=args.out))
+    env_id = {"joint": "robot_envs/JointTracking-v0", "cartesian": "robot_envs/CartesianTracking-v0"}[args.env]
+    controller = args.controller or {"joint": "computed_torque", "cartesian": "clik_pinv"}[args.env]
+    controller = None if controller == "none" else controller
+    bench(BenchConfig(env_id=env_id, robot=args.robot, controller=controller, steps=args.steps, repeats=args.repeats,
+                      peer=not args.no_peer, out_dir=args.out))
     return 0
 
 
@@ -131,7 +134,8 @@ def main(argv: list[str] | None = None) -> int:
 
     be = sub.add_parser("bench", help="env steps/s and the ratio to bare physics (and to panda-gym where installed)")
     be.add_argument("--robot", default="panda")
-    be.add_argument("--controller", default="computed_torque", help="a controller name, or 'none' for raw torque")
+    be.add_argument("--env", choices=("joint", "cartesian"), default="joint", help="JointTracking-v0 (default) or CartesianTracking-v0")
+    be.add_argument("--controller", help="a controller name, or 'none' for raw torque (default: computed_torque; Cartesian: clik_pinv)")
     be.add_argument("--steps", type=int, default=250)
     be.add_argument("--repeats", type=int, default=10)
     be.add_argument("--no-peer", action="store_true", help="skip the panda-gym comparison")

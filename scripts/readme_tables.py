@@ -1,12 +1,16 @@
-"""Print the README's result tables (markdown) from runs/evaluate/results.json and runs/bench/bench.json.
+"""Print the README's result tables (markdown) from runs/evaluate/results.json, runs/evaluate/cartesian/
+(results.json, episodes.csv) and runs/bench*/bench.json.
 
-Usage: robot-envs evaluate && for i in 1 2 3 4 5; do robot-envs bench --out runs/bench_$i; done &&
+Usage: robot-envs evaluate && for i in 1 2 3 4 5; do robot-envs bench --out runs/bench_$i;
+       robot-envs bench --env cartesian --out runs/bench_cartesian_$i; done &&
        python scripts/readme_tables.py [--write README.md]
-With --write, the tables between the README's `<!-- results|bars|bench:begin/end -->` markers are replaced.
+With --write, the tables between the README's `<!-- name:begin/end -->` markers are replaced (results, bars,
+bench, cartesian-results, cartesian-bars, cartesian-bench).
 """
 
 from __future__ import annotations
 
+import csv
 import glob
 import json
 import math
@@ -68,11 +72,80 @@ def bench_table(runs) -> str:
     return "\n".join(lines)
 
 
+CARTESIAN_COLUMNS = [("rms_position", "RMS pos (m)"), ("rms_orientation", "RMS ori (rad)"), ("min_manipulability", "min w"),
+                     ("min_limit_margin", "min margin"), ("max_collision_steps", "contact steps (max)"),
+                     ("max_cyclic_drift", "drift / lap (rad, max)"), ("max_settle_time", "settle (s, max)"),
+                     ("worst_max_speed_ratio", "max ǀq̇ǀ/limit")]
+
+
+def cartesian_results_table(rows) -> str:
+    out = ["| robot | case | controller | " + " | ".join(c[1] for c in CARTESIAN_COLUMNS) + " | unstable |",
+           "|---|---|---|" + "---|" * len(CARTESIAN_COLUMNS) + "---|"]
+    for r in rows:
+        cells = []
+        for key, _ in CARTESIAN_COLUMNS:
+            v = r[key]
+            cells.append(str(v) if isinstance(v, int) and not isinstance(v, bool) else _fmt(v))
+        out.append(f"| {r['robot']} | {r['case']} | `{r['controller']}` | " + " | ".join(cells) + f" | {r['unstable']}/{r['episodes']} |")
+    return "\n".join(out)
+
+
+def _episodes(path):
+    out = {}
+    for e in csv.DictReader(open(path)):
+        out[(e["robot"], e["case"], e["controller"], int(e["seed"]))] = e
+    return out
+
+
+def cartesian_bars_table(rows, episodes, bench, robot="panda") -> str:
+    get = {(r["robot"], r["case"], r["controller"]): r for r in rows}
+    f = float
+    seeds = sorted({k[3] for k in episodes if k[0] == robot})
+    lines = ["| bar (" + robot + ", 3 seeds; worst seed quoted) | measured | met |", "|---|---|---|"]
+    for c in ("clik_pinv", "osc_inverse_dynamics"):
+        r = get[(robot, "nominal", c)]
+        ok = r["max_rms_position"] <= 1e-3 and r["max_rms_orientation"] <= 0.01
+        lines.append(f"| default circle after the first lap: `{c}` RMS position ≤ 1 mm, orientation ≤ 0.01 rad | "
+                     f"{_fmt(r['max_rms_position'])} m, {_fmt(r['max_rms_orientation'])} rad | {'yes' if ok else 'NO'} |")
+    ratios = [f(episodes[(robot, "elbow_out", "clik_nullspace:manipulability", s)]["min_manipulability"])
+              / f(episodes[(robot, "elbow_out", "clik_pinv", s)]["min_manipulability"]) for s in seeds]
+    lines.append(f"| `clik_nullspace` manipulability: path's min manipulability ≥ 1.2× `clik_pinv`'s (elbow_out) | "
+                 f"{min(ratios):.2f}× | {'yes' if min(ratios) >= 1.2 else 'NO'} |")
+    gains = [(f(episodes[(robot, "elbow_far", "clik_nullspace:joint_limits", s)]["min_limit_margin"]),
+              f(episodes[(robot, "elbow_far", "clik_pinv", s)]["min_limit_margin"])) for s in seeds]
+    worst = min(gains, key=lambda g: g[0] - g[1])
+    lines.append(f"| `clik_nullspace` joint_limits raises the min joint-limit margin over `clik_pinv` (elbow_far) | "
+                 f"{worst[0]:.3f} vs {worst[1]:.3f} | {'yes' if all(a > b for a, b in gains) else 'NO'} |")
+    hit = [int(episodes[(robot, "obstacle", "clik_pinv", s)]["collision_steps"]) for s in seeds]
+    avoid = [int(episodes[(robot, "obstacle", "clik_nullspace:obstacle", s)]["collision_steps"]) for s in seeds]
+    lines.append(f"| obstacle: `clik_nullspace` obstacle avoids the sphere where `clik_pinv` hits it (contact steps) | "
+                 f"{max(avoid)} vs {min(hit)}–{max(hit)} | {'yes' if max(avoid) == 0 and min(hit) > 0 else 'NO'} |")
+    aug, pinv = get[(robot, "nominal", "clik_augmented")], get[(robot, "nominal", "clik_pinv")]
+    lines.append(f"| 10 laps: `clik_augmented` cyclic drift ≤ 1e-6 rad per lap (`clik_pinv` beside it) | "
+                 f"{_fmt(aug['max_cyclic_drift'])} (pinv {_fmt(pinv['max_cyclic_drift'])}) | {'yes' if aug['max_cyclic_drift'] <= 1e-6 else 'NO'} |")
+    reg = get[(robot, "regulation", "osc_pd_gravity")]
+    lines.append(f"| `osc_pd_gravity` to a fixed pose within 1 mm and at rest (ǀq̇ǀ < 1e-3 rad/s) within 5 s | "
+                 f"{_fmt(reg['max_settle_time'])} s | {'yes' if reg['max_settle_time'] is not None and reg['max_settle_time'] <= 5 else 'NO'} |")
+    dls, pv = get[(robot, "out_of_reach", "clik_dls")], get[(robot, "out_of_reach", "clik_pinv")]
+    nonfinite = sum(r["nonfinite_obs"] for r in rows)
+    ok = dls["unstable"] == 0 and dls["worst_max_speed_ratio"] <= 1.0
+    lines.append(f"| out of reach: `clik_dls` bounded, joint speeds within limits (max ǀq̇ǀ/limit; min w) | "
+                 f"{dls['worst_max_speed_ratio']:.3f}; {_fmt(dls['worst_min_manipulability'])} | {'yes' if ok else 'NO'} |")
+    lines.append(f"| out of reach: `clik_pinv` truncated with `unstable`; non-finite observations in the whole grid | "
+                 f"{pv['unstable']}/{pv['episodes']} unstable; {nonfinite} | {'yes' if pv['unstable'] == pv['episodes'] and nonfinite == 0 else 'NO'} |")
+    if bench:
+        lines.append(f"| bench (reported, no bar): `clik_pinv` env / bare physics | {max(b['ratio_env_to_bare'] for _, b in bench):.2f}× (worst run) | – |")
+    return "\n".join(lines)
+
+
 def main() -> int:
     rows = json.load(open("runs/evaluate/results.json"))["rows"]
     # Only runs of the configuration the bars are about (a bench of another robot or controller is not one).
     runs = [(os.path.dirname(p), b) for p in sorted(glob.glob("runs/bench*/bench.json")) for b in [json.load(open(p))]
-            if b["config"]["robot"] == "panda" and b["config"]["controller"] == "computed_torque" and b["config"]["control_dt"] == 0.02]
+            if b["config"]["robot"] == "panda" and b["config"]["controller"] == "computed_torque" and b["config"]["control_dt"] == 0.02
+            and b["config"]["env_id"] == "robot_envs/JointTracking-v0"]
+    cart_runs = [(os.path.dirname(p), b) for p in sorted(glob.glob("runs/bench*/bench.json")) for b in [json.load(open(p))]
+                 if b["config"]["env_id"] == "robot_envs/CartesianTracking-v0" and b["config"]["robot"] == "panda"]
     # The bars quote the worst run: the machines are noisy and a bar must hold in each.
     worst = max(runs, key=lambda r: r[1]["ratio_env_to_bare"])[1] if runs else None
     if worst and any(r[1].get("ratio_ours_to_panda_gym") for r in runs):
@@ -80,6 +153,12 @@ def main() -> int:
     tables = {"results": results_table(rows), "bars": bars_table(rows, worst)}
     if runs:
         tables["bench"] = bench_table(runs)
+    if os.path.exists("runs/evaluate/cartesian/results.json"):
+        cart = json.load(open("runs/evaluate/cartesian/results.json"))["rows"]
+        tables["cartesian-results"] = cartesian_results_table(cart)
+        tables["cartesian-bars"] = cartesian_bars_table(cart, _episodes("runs/evaluate/cartesian/episodes.csv"), cart_runs)
+    if cart_runs:
+        tables["cartesian-bench"] = bench_table(cart_runs)
     if len(sys.argv) == 3 and sys.argv[1] == "--write":
         path = sys.argv[2]
         text = open(path).read()
