@@ -74,6 +74,13 @@ def _gain_units(controller: str) -> dict[str, str]:
         units = {"kp": "1/s", "kv": "N·m·s/rad", "ki": "N·m/rad"}
     elif controller == "adaptive":
         units = {"lam": "1/s", "kd": "N·m·s/rad", "gamma": "", "nu": ""}
+    elif controller.startswith("clik_"):
+        units = {"k": "1/s (CLIK)", "kp_joint": "1/s² (inner loop)", "kd_joint": "1/s (inner loop)", "k0": "(null space)",
+                 "k_psi": "1/s (arm angle)"}
+    elif controller == "osc_pd_gravity":
+        units = {"kp": "N/m ×3, N·m/rad ×3", "kd": "N·s/m ×3, N·m·s/rad ×3", "null_damping": "1/s"}
+    elif controller == "osc_inverse_dynamics":
+        units = {"kp": "1/s²", "kd": "1/s", "kp_null": "1/s² (posture)", "kd_null": "1/s (posture)"}
     else:
         units = {"kp": "N·m/rad", "ki": "N·m/(rad·s)", "kd": "N·m·s/rad"}
     return units
@@ -83,7 +90,7 @@ def _gains(args) -> int:
     import numpy as np
 
     import baselines
-    from robot_envs.control import JOINT_CONTROLLERS
+    from robot_envs.control import CARTESIAN_CONTROLLERS, JOINT_CONTROLLERS
     from robot_envs.model import RobotModel
     from robot_envs.robots import ROBOT_NAMES
 
@@ -98,7 +105,9 @@ def _gains(args) -> int:
         coupling = np.linalg.eigvals(np.linalg.solve(model.inertia_matrix(model.home), np.diag(b))).real
         print(f"## {robot}  (max dt·eig(B(q)⁻¹K_D) of the decentralized loops along 10 default references: {number:.2f}; < 2 is stable;"
               f" eig(B(q₀)⁻¹ diag B(q₀)) from {coupling.min():.2f} to {coupling.max():.1f}: 1 would be decoupled)")
-        for name in JOINT_CONTROLLERS:
+        for name in list(JOINT_CONTROLLERS) + (list(CARTESIAN_CONTROLLERS) if model.nq >= 6 else []):
+            if name == "clik_augmented" and model.nq != 7:
+                continue
             ctrl = baselines.make(name, model, args.dt)
             spec = ctrl.spec
             parts = [f"ω_n={spec.omega_n:g} rad/s ζ={spec.zeta:g}"]

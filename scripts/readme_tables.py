@@ -109,8 +109,10 @@ def cartesian_bars_table(rows, episodes, bench, robot="panda") -> str:
                      f"{_fmt(r['max_rms_position'])} m, {_fmt(r['max_rms_orientation'])} rad | {'yes' if ok else 'NO'} |")
     ratios = [f(episodes[(robot, "elbow_out", "clik_nullspace:manipulability", s)]["min_manipulability"])
               / f(episodes[(robot, "elbow_out", "clik_pinv", s)]["min_manipulability"]) for s in seeds]
-    lines.append(f"| `clik_nullspace` manipulability: path's min manipulability ≥ 1.2× `clik_pinv`'s (elbow_out) | "
-                 f"{min(ratios):.2f}× | {'yes' if min(ratios) >= 1.2 else 'NO'} |")
+    mean = sum(ratios) / len(ratios)
+    met = "yes" if min(ratios) >= 1.2 else ("on the mean only: NOT on every seed" if mean >= 1.2 else "NO")
+    lines.append(f"| `clik_nullspace` manipulability: path's min manipulability ≥ 1.2× `clik_pinv`'s (elbow_out; per seed, mean) | "
+                 f"{' / '.join(f'{r:.2f}×' for r in ratios)}, mean {mean:.2f}× | {met} |")
     gains = [(f(episodes[(robot, "elbow_far", "clik_nullspace:joint_limits", s)]["min_limit_margin"]),
               f(episodes[(robot, "elbow_far", "clik_pinv", s)]["min_limit_margin"])) for s in seeds]
     worst = min(gains, key=lambda g: g[0] - g[1])

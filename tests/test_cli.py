@@ -93,8 +93,67 @@ def test_robot_envs_does_not_import_baselines_or_agents_until_a_controller_is_na
         "env = gym.make('robot_envs/JointTracking-v0'); env.reset(seed=0); env.step(np.zeros(7, dtype=np.float32)); "
         "assert 'baselines' not in sys.modules and 'agents' not in sys.modules and 'torch' not in sys.modules, "
         "[m for m in ('baselines', 'agents', 'torch') if m in sys.modules]; "
+        "env = gym.make('robot_envs/CartesianTracking-v0'); env.reset(seed=0); env.step(np.zeros(7, dtype=np.float32)); "
+        "assert 'baselines' not in sys.modules; "
         "env = gym.make('robot_envs/JointTracking-v0', controller='pd_gravity'); "
-        "assert 'baselines.joint' in sys.modules"
+        "assert 'baselines.joint' in sys.modules and 'baselines.kinematic' not in sys.modules"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
+
+
+def test_cartesian_evaluate_writes_outputs(tmp_path):
+    from robot_envs.cli import main
+
+    main(["evaluate", "--env", "cartesian", "--controllers", "clik_pinv,clik_nullspace:obstacle", "--robots", "panda",
+          "--cases", "elbow_out,obstacle", "--seeds", "0", "--workers", "1", "--out", str(tmp_path)])
+    rows = json.load(open(tmp_path / "cartesian" / "results.json"))["rows"]
+    # The obstacle objective runs only where there is an obstacle.
+    assert {(r["controller"], r["case"]) for r in rows} == {("clik_pinv", "elbow_out"), ("clik_pinv", "obstacle"),
+                                                            ("clik_nullspace:obstacle", "obstacle")}
+    get = {(r["controller"], r["case"]): r for r in rows}
+    assert get[("clik_pinv", "elbow_out")]["rms_position"] < 1e-3
+    assert get[("clik_pinv", "obstacle")]["max_collision_steps"] > 0 == get[("clik_nullspace:obstacle", "obstacle")]["max_collision_steps"]
+    assert get[("clik_pinv", "elbow_out")]["cyclic_drift"] > 1e-3  # 3 laps: two lap-to-lap differences
+    for name in ("results.csv", "episodes.csv", "cartesian.png"):
+        assert (tmp_path / "cartesian" / name).stat().st_size > 0
+
+
+def test_cartesian_evaluate_rejects_unknown_names():
+    from robot_envs.cartesian_evaluation import CartesianEvalConfig, evaluate
+    from robot_envs.cli import main
+
+    with pytest.raises(ValueError, match="clik_nullspace:manipulability"):
+        evaluate(CartesianEvalConfig(controllers=("clik_nullspace",), workers=1), echo=lambda *_: None)
+    with pytest.raises(ValueError, match="elbow_out"):
+        evaluate(CartesianEvalConfig(cases=("elbow",), workers=1), echo=lambda *_: None)
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--cases", "nominl"])
+
+
+def test_cartesian_bench_reports_ratios(tmp_path):
+    from robot_envs.benchmark import BenchConfig, bench
+
+    result = bench(BenchConfig(env_id="robot_envs/CartesianTracking-v0", controller="clik_pinv", steps=20, repeats=1, peer=False,
+                               out_dir=str(tmp_path)), echo=lambda *_: None)
+    assert result["env_steps_per_s"] > 0 and result["ratio_env_to_bare"] > 1.0
+
+
+def test_gains_command_prints_the_cartesian_controllers(capsys):
+    from robot_envs.cli import main
+    from robot_envs.control import CARTESIAN_CONTROLLERS
+
+    main(["gains", "--robots", "panda"])
+    out = capsys.readouterr().out
+    for name in CARTESIAN_CONTROLLERS:
+        assert f"- {name}:" in out
+    assert "k=60 1/s (CLIK)" in out
+
+
+def test_cartesian_docstring_documents_every_kwarg():
+    from robot_envs.envs.cartesian_tracking import CartesianTrackingEnv
+
+    doc = CartesianTrackingEnv.__doc__
+    for name in inspect.signature(CartesianTrackingEnv.__init__).parameters:
+        if name != "self":
+            assert re.search(rf"\b{name}\b", doc), f"CartesianTrackingEnv docstring misses {name}"
