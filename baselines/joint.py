@@ -15,7 +15,8 @@ import pinocchio as pin
 from scipy.linalg import solve_continuous_lyapunov
 
 from baselines import gains as G
-from robot_envs.control import JointReference, JointState, build_config, per_joint
+from baselines.base import BaseController
+from robot_envs.control import JointReference, JointState, per_joint
 
 Vector = Optional[Sequence[float]]
 
@@ -31,29 +32,14 @@ class PDGains:
     kd: Vector = None
 
 
-class _JointController:
+class _JointController(BaseController):
     Gains = PDGains
-    command_space = "torque"
 
     def __init__(self, model, dt: float, **gains):
-        if not dt > 0:
-            raise ValueError(f"dt must be > 0 s, got {dt}")
-        self.model = model
-        self.dt = float(dt)
-        self.gains = build_config(self.Gains, gains, f"controller {type(self).__name__}")
-        self.spec = G.robot_spec(model.name, self.gains.omega_n, self.gains.zeta)
-        self.n = model.nq
         #: b = diag B(q₀), the inertia each joint sees at the nominal posture (kg·m²).
         self.b = np.diag(model.inertia_matrix(model.home)).copy()
-        self._model, self._data, self._rnea = model.pin_model, model.data, pin.rnea
-        self.setup()
-        self.reset()
-
-    def setup(self) -> None:
-        """Derive the gain vectors from self.gains."""
-
-    def reset(self) -> None:
-        """Clear the controller's internal state (integrators, estimates)."""
+        self._rnea = pin.rnea
+        super().__init__(model, dt, **gains)
 
     def torque(self, state: JointState, ref: JointReference) -> np.ndarray:
         raise NotImplementedError

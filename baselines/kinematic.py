@@ -18,7 +18,8 @@ import numpy as np
 import pinocchio as pin
 
 from baselines import gains as G
-from robot_envs.control import CartesianReference, JointState, build_config, per_joint
+from baselines.base import BaseController
+from robot_envs.control import CartesianReference, JointState, per_joint
 from robot_envs.model.kinematics import joint_limit_objective, manipulability
 
 Vector = Optional[Sequence[float]]
@@ -38,20 +39,20 @@ class CLIKGains:
     velocity_fraction: float = 1.0
 
 
-class _CLIK:
+class _CLIK(BaseController):
     """Base: q̇_r from `joint_velocity`, q_r by Euler integration, inner computed-torque loop on q_r."""
 
     Gains = CLIKGains
     command_space = "joint_velocity"
 
     def __init__(self, model, dt: float, **gains):
-        if not dt > 0:
-            raise ValueError(f"dt must be > 0 s, got {dt}")
-        self.model = model
-        self.dt = float(dt)
-        self.gains = build_config(self.Gains, gains, f"controller {type(self).__name__}")
-        self.spec = G.robot_spec(model.name, self.gains.omega_n, self.gains.zeta)
-        self.n = model.nq
+        self._lower, self._upper = model.lower, model.upper
+        vmax = model.velocity_limit
+        self._vmax = np.where(np.isfinite(vmax) & (vmax > 0), vmax, np.inf)
+        super().__init__(model, dt, **gains)
+
+    def setup(self) -> None:
+        """The inner loop's and the CLIK's gains; variants extend this with their own."""
         self.kp_joint, self.kd_joint = G.pd(self.spec, 1.0)
         self.k = float(self.gains.k) if self.gains.k is not None else self.gains.clik_gain_factor * self.spec.omega_n
         if not self.k > 0:
@@ -60,20 +61,12 @@ class _CLIK:
             raise ValueError(f"k·dt must be < 1 for the discrete CLIK to converge monotonically, got k={self.k}, dt={self.dt}")
         if not 0 < self.gains.velocity_fraction <= 1:
             raise ValueError(f"velocity_fraction must be in (0, 1], got {self.gains.velocity_fraction}")
-        vmax = np.where(np.isfinite(model.velocity_limit) & (model.velocity_limit > 0), model.velocity_limit, np.inf)
-        self.velocity_bound = self.gains.velocity_fraction * vmax
-        self._pin, self._data = model.pin_model, model.data
-        self._lower, self._upper = model.lower, model.upper
-        self.setup()
-        self.reset()
-
-    def setup(self) -> None:
-        """Derive what the variant needs from self.gains."""
+        self.velocity_bound = self.gains.velocity_fraction * self._vmax
 
     def reset(self) -> None:
+        super().reset()
         self.q_r = None
         self.qd_r = None
-        self.diagnostics: dict = {}
 
     def joint_velocity(self, q: np.ndarray, J: np.ndarray, xd: np.ndarray) -> np.ndarray:
         """q̇_r for the commanded task velocity xd = x̄̇ + K x̃ (6,)."""
@@ -94,7 +87,7 @@ class _CLIK:
             qd_r = qd_r * scale
         qdd_r = np.zeros(self.n) if self.qd_r is None else (qd_r - self.qd_r) / self.dt
         y = qdd_r + self.kd_joint * (qd_r - qd) + self.kp_joint * (self.q_r - q)
-        tau = pin.rnea(self._pin, self._data, q, qd, y)
+        tau = pin.rnea(self._model, self._data, q, qd, y)
         self.qd_r = qd_r
         # The reference never leaves the joint range: integrated past a limit, q_r would wind K_P(q_r − q) up
         # against PyBullet's limit constraint (the arm then leaves the limit violently).
@@ -131,6 +124,7 @@ class CLIKWeighted(_CLIK):
     Gains = WeightedGains
 
     def setup(self):
+        super().setup()
         w = self.gains.weights
         self.w_inv = None if w is None else 1.0 / per_joint(w, self.n, "weights")
         if self.w_inv is not None and not np.all(self.w_inv > 0):
@@ -163,6 +157,7 @@ class CLIKDampedLeastSquares(_CLIK):
     Gains = DLSGains
 
     def setup(self):
+        super().setup()
         if not (self.gains.damping_max > 0 and self.gains.manipulability_threshold > 0):
             raise ValueError("damping_max and manipulability_threshold must be > 0")
 
@@ -205,6 +200,7 @@ class CLIKNullSpace(CLIKPseudoInverse):
     Gains = NullSpaceGains
 
     def setup(self):
+        super().setup()
         g = self.gains
         if g.objective not in OBJECTIVES:
             raise ValueError(f"unknown objective '{g.objective}'; choose one of: {', '.join(OBJECTIVES)}")
@@ -284,6 +280,7 @@ class CLIKAugmented(_CLIK):
     Gains = AugmentedGains
 
     def setup(self):
+        super().setup()
         g = self.gains
         if len(g.arm_joints) != 3 or not all(0 <= j < self.n for j in g.arm_joints):
             raise ValueError(f"arm_joints must be three arm joint indices (shoulder, elbow, wrist) in [0, {self.n}), got {g.arm_joints}")

@@ -19,7 +19,8 @@ import numpy as np
 import pinocchio as pin
 
 from baselines import gains as G
-from robot_envs.control import CartesianReference, JointState, build_config
+from baselines.base import BaseController
+from robot_envs.control import CartesianReference, JointState
 
 Vector = Optional[Sequence[float]]
 
@@ -50,20 +51,15 @@ def _pose_error(model, q, reference):
     return np.concatenate([reference.p - p, pin.log3(reference.R @ R.T)]), J
 
 
-class OSCPDGravity:
+class OSCPDGravity(BaseController):
     """τ = g(q) + Jᵀ(K_P x̃ − K_D J q̇) − k_N (B − JᵀΛJ) q̇ (the last term: null-space joint damping, zero
     on a 6-joint arm, dissipative and invisible to the task: J̄ᵀτ_N = 0 with J̄ the dynamically consistent
     inverse)."""
 
     Gains = OSCGains
-    command_space = "torque"
 
-    def __init__(self, model, dt: float, **gains):
-        if not dt > 0:
-            raise ValueError(f"dt must be > 0 s, got {dt}")
-        self.model, self.dt, self.n = model, float(dt), model.nq
-        self.gains = g = build_config(self.Gains, gains, f"controller {type(self).__name__}")
-        self.spec = s = G.robot_spec(model.name, g.omega_n, g.zeta)
+    def setup(self):
+        model, g, s = self.model, self.gains, self.spec
         _, _, J0 = model.ee_kinematics(model.home)
         lam = np.diag(task_inertia(J0, model.inertia_matrix(model.home)))
         lam_p, lam_o = float(lam[:3].mean()), float(lam[3:].mean())
@@ -77,10 +73,6 @@ class OSCPDGravity:
         self.null_damping = pick(g.null_damping, 2 * z * w)
         if not self.null_damping >= 0:
             raise ValueError(f"null_damping must be >= 0, got {self.null_damping}")
-        self.reset()
-
-    def reset(self) -> None:
-        self.diagnostics: dict = {}
 
     def __call__(self, state: JointState, reference: CartesianReference, residual: np.ndarray | None = None) -> np.ndarray:
         q, qd = state.q, state.qd
@@ -108,18 +100,13 @@ class OSCInverseDynamicsGains:
     null_omega_n: Optional[float] = None
 
 
-class OSCInverseDynamics:
+class OSCInverseDynamics(BaseController):
     """τ = B(q) y + n(q, q̇), y = J†(x̄̈ + K_D(x̄̇ − Jq̇) + K_P x̃ − J̇q̇) + (I − J†J)(K_Pn(q₀ − q) − K_Dn q̇)."""
 
     Gains = OSCInverseDynamicsGains
-    command_space = "torque"
 
-    def __init__(self, model, dt: float, **gains):
-        if not dt > 0:
-            raise ValueError(f"dt must be > 0 s, got {dt}")
-        self.model, self.dt, self.n = model, float(dt), model.nq
-        self.gains = g = build_config(self.Gains, gains, f"controller {type(self).__name__}")
-        self.spec = s = G.robot_spec(model.name, g.omega_n, g.zeta)
+    def setup(self):
+        model, g, s = self.model, self.gains, self.spec
         kp, kd = G.pd(s, np.ones(6))
         self.kp = kp if g.kp is None else np.broadcast_to(np.asarray(g.kp, float), (6,)).copy()
         self.kd = kd if g.kd is None else np.broadcast_to(np.asarray(g.kd, float), (6,)).copy()
@@ -128,11 +115,6 @@ class OSCInverseDynamics:
             raise ValueError(f"posture must have {self.n} values, got shape {self.posture.shape}")
         wn = s.omega_n / 4 if g.null_omega_n is None else float(g.null_omega_n)
         self.kp_null, self.kd_null = wn * wn, 2 * s.zeta * wn
-        self._pin, self._data = model.pin_model, model.data
-        self.reset()
-
-    def reset(self) -> None:
-        self.diagnostics: dict = {}
 
     def __call__(self, state: JointState, reference: CartesianReference, residual: np.ndarray | None = None) -> np.ndarray:
         q, qd = state.q, state.qd
@@ -143,5 +125,5 @@ class OSCInverseDynamics:
         if self.n > 6:
             y0 = self.kp_null * (self.posture - q) - self.kd_null * qd
             y += y0 - pinv @ (J @ y0)
-        tau = pin.rnea(self._pin, self._data, q, qd, y)
+        tau = pin.rnea(self._model, self._data, q, qd, y)
         return tau if residual is None else tau + residual

@@ -25,16 +25,14 @@ objective only in the obstacle case).
 
 from __future__ import annotations
 
-import csv
-import json
 import math
-import os
 import time
 import warnings
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
+
+from robot_envs.evaluation import _mean_ci, run_grid
 
 ENV_ID = "robot_envs/CartesianTracking-v0"
 LABELS = {
@@ -180,12 +178,6 @@ def run_episode(label: str, robot: str, case: str, seed: int, spec_overrides: di
     )
 
 
-def _mean_ci(values):
-    from robot_envs.evaluation import _mean_ci as mean_ci
-
-    return mean_ci(values)
-
-
 def summarize(results: list[CartesianEpisode]) -> list[dict]:
     order = list(LABELS)
     keys = sorted({(r.robot, r.case, r.controller) for r in results}, key=lambda k: (k[0], list(CASES).index(k[1]), order.index(k[2])))
@@ -287,29 +279,4 @@ def evaluate(config: CartesianEvalConfig = CartesianEvalConfig(), echo=print) ->
     jobs = [(label, robot, case, seed, overrides) for robot in config.robots for case in config.cases
             for label in labels if runs_in(label, case) for seed in config.seeds]
     echo(f"evaluate {ENV_ID}: {len(jobs)} episodes on {config.workers} worker(s)")
-    start = time.perf_counter()
-    if config.workers > 1:
-        with ProcessPoolExecutor(config.workers) as pool:
-            results = list(pool.map(run_episode, *zip(*jobs)))
-    else:
-        results = [run_episode(*job) for job in jobs]
-    rows = summarize(results)
-    echo(format_table(rows))
-    os.makedirs(config.out_dir, exist_ok=True)
-    with open(os.path.join(config.out_dir, "results.json"), "w") as f:
-        clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()} for r in rows]
-        json.dump({"config": asdict(config), "rows": clean, "wall_seconds": time.perf_counter() - start}, f, indent=1, allow_nan=False)
-    with open(os.path.join(config.out_dir, "results.csv"), "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    with open(os.path.join(config.out_dir, "episodes.csv"), "w", newline="") as f:
-        fields = [k for k in asdict(results[0]) if k != "traces"]
-        writer = csv.DictWriter(f, fieldnames=fields)
-        writer.writeheader()
-        writer.writerows({k: v for k, v in asdict(r).items() if k in fields} for r in results)
-    if config.plot:
-        plot(results, os.path.join(config.out_dir, "cartesian.png"))
-    echo(f"wrote {config.out_dir}/results.json, results.csv, episodes.csv" + (", cartesian.png" if config.plot else "")
-         + f" in {time.perf_counter() - start:.0f} s")
-    return rows
+    return run_grid(config, jobs, run_episode, summarize, format_table, plot, "cartesian.png", echo)

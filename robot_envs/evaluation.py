@@ -183,6 +183,44 @@ def plot(results: list[EpisodeResult], path: str) -> None:
     plt.close(fig)
 
 
+def run_grid(config, jobs: list, episode, summarize_fn, table_fn, plot_fn, plot_name: str, echo=print) -> list[dict]:
+    """Run episode(*job) for every job (on config.workers processes), print table_fn(summarize_fn(results)),
+    write the outputs and, with config.plot, plot_fn(results, <out_dir>/plot_name). Returns the rows."""
+    start = time.perf_counter()
+    if config.workers > 1:
+        with ProcessPoolExecutor(config.workers) as pool:
+            results = list(pool.map(episode, *zip(*jobs)))
+    else:
+        results = [episode(*job) for job in jobs]
+    rows = summarize_fn(results)
+    echo(table_fn(rows))
+    write_outputs(config, rows, results, start)
+    if config.plot:
+        plot_fn(results, os.path.join(config.out_dir, plot_name))
+    echo(f"wrote {config.out_dir}/results.json, results.csv, episodes.csv" + (f", {plot_name}" if config.plot else "")
+         + f" in {time.perf_counter() - start:.0f} s")
+    return rows
+
+
+def write_outputs(config, rows: list[dict], results: list, start: float) -> None:
+    """results.json (config, rows, wall time; strict JSON: NaN — no value, e.g. settle time outside
+    regulation — and ∞ — never settled — become null), results.csv (rows) and episodes.csv (one line per
+    episode, traces left out) under config.out_dir."""
+    os.makedirs(config.out_dir, exist_ok=True)
+    with open(os.path.join(config.out_dir, "results.json"), "w") as f:
+        clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()} for r in rows]
+        json.dump({"config": asdict(config), "rows": clean, "wall_seconds": time.perf_counter() - start}, f, indent=1, allow_nan=False)
+    with open(os.path.join(config.out_dir, "results.csv"), "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    with open(os.path.join(config.out_dir, "episodes.csv"), "w", newline="") as f:
+        fields = [k for k in asdict(results[0]) if not k.startswith("trace")]
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows({k: v for k, v in asdict(r).items() if k in fields} for r in results)
+
+
 def evaluate(config: EvalConfig = EvalConfig(), echo=print) -> list[dict]:
     """Run the grid, print the table, write results.json, results.csv, episodes.csv and error_vs_time.png."""
     from robot_envs.control import JOINT_CONTROLLERS
@@ -209,30 +247,4 @@ def evaluate(config: EvalConfig = EvalConfig(), echo=print) -> list[dict]:
             for robot in config.robots for case in config.cases for c in controllers for seed in config.seeds]
     echo(f"evaluate: {len(jobs)} episodes ({len(controllers)} controllers × {len(config.robots)} robots × "
          f"{len(config.cases)} cases × {len(config.seeds)} seeds) on {config.workers} worker(s)")
-    start = time.perf_counter()
-    if config.workers > 1:
-        with ProcessPoolExecutor(config.workers) as pool:
-            results = list(pool.map(run_episode, *zip(*jobs)))
-    else:
-        results = [run_episode(*job) for job in jobs]
-    rows = summarize(results)
-    echo(format_table(rows))
-    os.makedirs(config.out_dir, exist_ok=True)
-    with open(os.path.join(config.out_dir, "results.json"), "w") as f:
-        # Strict JSON: NaN (no value, e.g. settle time outside regulation) and ∞ (never settled) become null.
-        clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()} for r in rows]
-        json.dump({"config": asdict(config), "rows": clean, "wall_seconds": time.perf_counter() - start}, f, indent=1, allow_nan=False)
-    with open(os.path.join(config.out_dir, "results.csv"), "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    with open(os.path.join(config.out_dir, "episodes.csv"), "w", newline="") as f:
-        fields = [k for k in asdict(results[0]) if not k.startswith("trace")]
-        writer = csv.DictWriter(f, fieldnames=fields)
-        writer.writeheader()
-        writer.writerows({k: v for k, v in asdict(r).items() if k in fields} for r in results)
-    if config.plot:
-        plot(results, os.path.join(config.out_dir, "error_vs_time.png"))
-    echo(f"wrote {config.out_dir}/results.json, results.csv, episodes.csv" + (", error_vs_time.png" if config.plot else "")
-         + f" in {time.perf_counter() - start:.0f} s")
-    return rows
+    return run_grid(config, jobs, run_episode, summarize, format_table, plot, "error_vs_time.png", echo)

@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium import spaces
 
 from robot_envs.control import JointReference, JointState, build_config, make_controller, per_joint
-from robot_envs.envs.base import DIVERGENCE_SPEED_FACTOR, ArmEnv  # noqa: F401  (re-exported)
+from robot_envs.envs.base import ArmEnv
 from robot_envs.trajectories import TRAJECTORIES, TrajectoryConfig, make_trajectory
 
 OBS_BLOCKS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref", "error")
