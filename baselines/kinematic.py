@@ -29,7 +29,11 @@ Vector = Optional[Sequence[float]]
 class CLIKGains:
     """omega_n (rad/s), zeta: the inner computed-torque loop's spec (default: the robot's); k (1/s): the CLIK
     gain K on x̃, default clik_gain_factor × ω_n; limit_velocity: scale q̇_r uniformly so that no joint
-    exceeds velocity_fraction of its URDF velocity limit."""
+    exceeds velocity_fraction of its URDF velocity limit; differentiate_feedback: q̈_r is the backward
+    difference of the whole q̇_r (True: q_r is tracked exactly), or of its feed-forward part G(q)x̄̇ only
+    (False: the K x̃ part carries the encoder noise, which its difference amplifies by K/dt — with 1e-4 rad
+    of encoder noise the Panda's torque variation is ~70× lower — at the price of a lag where K x̃ changes
+    fast, e.g. during large corrections)."""
 
     omega_n: Optional[float] = None
     zeta: Optional[float] = None
@@ -37,6 +41,7 @@ class CLIKGains:
     clik_gain_factor: float = 5.0
     limit_velocity: bool = False
     velocity_fraction: float = 1.0
+    differentiate_feedback: bool = True
 
 
 class _CLIK(BaseController):
@@ -67,9 +72,11 @@ class _CLIK(BaseController):
         super().reset()
         self.q_r = None
         self.qd_r = None
+        self.qd_ff = None
 
     def joint_velocity(self, q: np.ndarray, J: np.ndarray, xd: np.ndarray) -> np.ndarray:
-        """q̇_r for the commanded task velocity xd = x̄̇ + K x̃ (6,)."""
+        """The variant's inverse applied to the task velocities in the columns of xd (6×2: x̄̇ + K x̃, then the
+        feed-forward x̄̇ alone), n×2; null-space terms go into the first column only."""
         raise NotImplementedError
 
     def __call__(self, state: JointState, reference: CartesianReference, residual: np.ndarray | None = None) -> np.ndarray:
@@ -78,17 +85,20 @@ class _CLIK(BaseController):
             self.q_r = q.copy()
         p, R, J = self.model.ee_kinematics(q)
         error = np.concatenate([reference.p - p, pin.log3(reference.R @ R.T)])
-        qd_r = self.joint_velocity(q, J, reference.v + self.k * error)
+        both = self.joint_velocity(q, J, np.column_stack([reference.v + self.k * error, reference.v]))
+        qd_r, qd_ff = both[:, 0], both[:, 1]
         if residual is not None:
             qd_r = qd_r + residual
         if self.gains.limit_velocity:
             ratio = float(np.max(np.abs(qd_r) / self.velocity_bound))
             self.diagnostics["velocity_scale"] = scale = 1.0 / ratio if ratio > 1 else 1.0
-            qd_r = qd_r * scale
-        qdd_r = np.zeros(self.n) if self.qd_r is None else (qd_r - self.qd_r) / self.dt
+            qd_r, qd_ff = qd_r * scale, qd_ff * scale
+        if self.gains.differentiate_feedback:
+            qd_ff = qd_r
+        qdd_r = np.zeros(self.n) if self.qd_ff is None else (qd_ff - self.qd_ff) / self.dt
         y = qdd_r + self.kd_joint * (qd_r - qd) + self.kp_joint * (self.q_r - q)
         tau = pin.rnea(self._model, self._data, q, qd, y)
-        self.qd_r = qd_r
+        self.qd_r, self.qd_ff = qd_r, qd_ff
         # The reference never leaves the joint range: integrated past a limit, q_r would wind K_P(q_r − q) up
         # against PyBullet's limit constraint (the arm then leaves the limit violently).
         self.q_r = np.minimum(np.maximum(self.q_r + self.dt * qd_r, self._lower), self._upper)
@@ -100,7 +110,7 @@ def _pinv_apply(J: np.ndarray, xd: np.ndarray) -> np.ndarray:
     try:
         return J.T @ np.linalg.solve(J @ J.T, xd)
     except np.linalg.LinAlgError:
-        return np.full(J.shape[1], np.nan)
+        return np.full((J.shape[1],) + np.shape(xd)[1:], np.nan)
 
 
 class CLIKPseudoInverse(_CLIK):
@@ -141,7 +151,9 @@ class CLIKWeighted(_CLIK):
 @dataclass(frozen=True)
 class DLSGains(CLIKGains):
     """damping_max λ_max (m or rad, at w = 0) and manipulability_threshold w₀: λ² = λ_max²(1 − (w/w₀)²) below w₀,
-    0 above (Nakamura & Hanafusa; Chiaverini). limit_velocity is on by default, at 0.9 of the limits: beyond
+    0 above: the schedule of Chiaverini, Siciliano & Egeland (1994), with the manipulability w in place of
+    their σ_min (Nakamura & Hanafusa's λ = λ₀(1 − w/w₀)² damps far less until w is small: out of reach it let
+    the Panda's joints overshoot their velocity limits by 38 %). limit_velocity is on by default, at 0.9 of the limits: beyond
     the workspace the task error, and K x̃ with it, grows without bound, and damping alone bounds ‖q̇_r‖ only
     by ‖x̄̇ + K x̃‖/(2λ); the margin covers the inner loop's overshoot of q̇_r."""
 
@@ -216,6 +228,11 @@ class CLIKNullSpace(CLIKPseudoInverse):
         self.obstacle = None
         self._eye = np.eye(self.n)
 
+    @property
+    def requires_obstacle(self) -> bool:
+        """Whether the env must provide an obstacle (objective "obstacle")."""
+        return self.gains.objective == "obstacle"
+
     def set_obstacle(self, centre, radius: float) -> None:
         """The sphere (centre in m, radius in m) the "obstacle" objective keeps away from."""
         self.obstacle = (np.asarray(centre, float).copy(), float(radius))
@@ -255,7 +272,7 @@ class CLIKNullSpace(CLIKPseudoInverse):
         qd = jjt_inv_j.T @ xd
         if self.k0:
             grad = self.gradient(q, J)
-            qd = qd + self.k0 * (grad - jjt_inv_j.T @ (J @ grad))
+            qd[:, 0] += self.k0 * (grad - jjt_inv_j.T @ (J @ grad))
         return qd
 
 
@@ -264,8 +281,10 @@ class AugmentedGains(CLIKGains):
     """arm_joints: the arm joints whose origins are the shoulder S, elbow E and wrist W (default (1, 3, 5), the
     Panda's and the iiwa's joints 2, 4, 6); reference_axis v: the world vector that, with S and W, spans the
     reference plane of the arm angle (default vertical); k_psi (1/s): gain on ψ̄ − ψ (default k);
-    singular_threshold σ₀: algorithmic singularity where σ_min(J_A) < σ₀ while σ_min(J) ≥ σ₀ (then the
-    inverse is damped, λ² = σ₀² − σ_min², and the event counted)."""
+    singular_threshold σ₀: below it (σ_min(J_aug) < σ₀) the end-effector task keeps priority and the arm-angle
+    task is solved in J's null space with a damped inverse (λ² = σ₀² − σ_min²; Chiaverini 1997); the event
+    is an algorithmic singularity (flagged and counted) when σ_min(J) ≥ σ₀, a kinematic one otherwise (then
+    J† is damped too)."""
 
     arm_joints: tuple = (1, 3, 5)
     reference_axis: tuple = (0.0, 0.0, 1.0)
@@ -274,7 +293,7 @@ class AugmentedGains(CLIKGains):
 
 
 class CLIKAugmented(_CLIK):
-    """Augmented Jacobian: [q̇_r] = J_A⁻¹ [x̄̇ + K x̃; K_ψ(ψ̄ − ψ)], J_A = [J; J_ψ], y = ψ(q) the arm angle held
+    """Augmented Jacobian: [q̇_r] = J_aug⁻¹ [x̄̇ + K x̃; K_ψ(ψ̄ − ψ)], J_aug = [J; J_ψ], y = ψ(q) the arm angle held
     at its initial value ψ̄ (repeatable: q is a function of (x, ψ))."""
 
     Gains = AugmentedGains
@@ -294,7 +313,7 @@ class CLIKAugmented(_CLIK):
     def reset(self):
         super().reset()
         self.psi_ref = None
-        self.singular_steps = 0
+        self.algorithmic_singular_steps = 0
 
     def arm_angle(self, q):
         """(ψ, J_ψ, conditioning x² + y²) at q."""
@@ -306,7 +325,7 @@ class CLIKAugmented(_CLIK):
             self.psi_ref = psi
         error = (self.psi_ref - psi + np.pi) % (2 * np.pi) - np.pi
         ja = np.vstack([J, j_psi])
-        rhs = np.append(xd, self.k_psi * error)
+        rhs = np.vstack([xd, [self.k_psi * error, 0.0]])
         sigma_aug = np.linalg.svd(ja, compute_uv=False)[-1]
         s0 = self.gains.singular_threshold
         self.diagnostics["arm_angle"] = psi
@@ -315,7 +334,16 @@ class CLIKAugmented(_CLIK):
             self.diagnostics["algorithmic_singularity"] = False
             return np.linalg.solve(ja, rhs)
         sigma_task = np.linalg.svd(J, compute_uv=False)[-1]
-        self.diagnostics["algorithmic_singularity"] = bool(sigma_task >= s0)
-        self.singular_steps += 1
+        algorithmic = bool(sigma_task >= s0)
+        self.diagnostics["algorithmic_singularity"] = algorithmic
+        self.algorithmic_singular_steps += int(algorithmic)
+        # Near the singularity the end-effector task keeps priority (Chiaverini 1997): the arm-angle task is
+        # solved in the null space of J with a damped inverse of J_ψ N, λ² = σ₀² − σ_min². Where J_aug is
+        # invertible this is the same solution as J_aug⁻¹ (both tasks exact); at the singularity only ψ gives.
+        pinv = _pinv_apply(J, np.eye(6)) if algorithmic else J.T @ np.linalg.inv(J @ J.T + (s0**2 - sigma_task**2) * np.eye(6))
+        primary = pinv @ xd
+        null = np.eye(self.n) - pinv @ J
+        j_null = j_psi @ null
         lam2 = s0**2 - sigma_aug**2
-        return ja.T @ np.linalg.solve(ja @ ja.T + lam2 * np.eye(7), rhs)
+        secondary = rhs[6] - j_psi @ primary
+        return primary + np.outer(null @ j_psi, secondary) / (j_null @ j_null + lam2)

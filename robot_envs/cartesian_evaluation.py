@@ -15,7 +15,8 @@ Metrics per episode:
       elbow_out, obstacle), over the whole episode otherwise
   min_manipulability (√det JJᵀ), min_limit_margin: over the whole episode
   collision_steps: env steps with a robot–obstacle contact; min_clearance (m, obstacle case)
-  cyclic_drift: max over laps k ≥ 2 of ‖q(kT) − q((k−1)T)‖ (rad); first_lap_return ‖q(T) − q(0)‖
+  cyclic_drift: max over laps k ≥ 2 of ‖q(kT) − q((k−1)T)‖ (rad); first_lap_closure ‖q(T) − q(0)‖;
+      final_drift: the last lap's ‖q(NT) − q((N−1)T)‖ (a late excursion and a steady drift look alike in the max)
   settle_time: regulation only: the time after which ‖p̄ − p‖ ≤ 1 mm and ‖q̇‖ < 1e-3 rad/s (s; inf: never)
   max_speed_ratio: max over steps and joints of |q̇_i| / velocity limit_i
   nonfinite_obs: any non-finite observation (must never happen); unstable; seconds (wall clock)
@@ -59,7 +60,7 @@ CASES = {
 SETTLE_POSITION = 1e-3
 SETTLE_SPEED = 1e-3
 METRICS = ("rms_position", "max_position", "rms_orientation", "max_orientation", "min_manipulability", "min_limit_margin",
-           "collision_steps", "min_clearance", "cyclic_drift", "first_lap_return", "settle_time", "max_speed_ratio", "seconds")
+           "collision_steps", "min_clearance", "cyclic_drift", "first_lap_closure", "final_drift", "settle_time", "max_speed_ratio", "seconds")
 
 
 @dataclass
@@ -90,7 +91,8 @@ class CartesianEpisode:
     collision_steps: int
     min_clearance: float
     cyclic_drift: float
-    first_lap_return: float
+    first_lap_closure: float
+    final_drift: float
     settle_time: float
     max_speed_ratio: float
     nonfinite_obs: bool
@@ -170,7 +172,8 @@ def run_episode(label: str, robot: str, case: str, seed: int, spec_overrides: di
         min_limit_margin=float(np.nanmin(margin)) if np.any(np.isfinite(margin)) else math.nan,
         collision_steps=collisions, min_clearance=float(np.nanmin(clear)) if np.any(np.isfinite(clear)) else math.nan,
         cyclic_drift=float(steps[1:].max()) if len(steps) > 1 and not unstable else math.nan,
-        first_lap_return=float(steps[0]) if len(steps) and not unstable else math.nan,
+        first_lap_closure=float(steps[0]) if len(steps) and not unstable else math.nan,
+        final_drift=float(steps[-1]) if len(steps) > 1 and not unstable else math.nan,
         settle_time=settle, max_speed_ratio=float(np.nanmax(speed)), nonfinite_obs=nonfinite, unstable=unstable,
         path_reachable=bool(info.get("path_reachable", True)), seconds=seconds,
         traces={"t": t.tolist(), "position_error": pos.tolist(), "manipulability": list(map(float, w)), "limit_margin": list(map(float, margin)),
@@ -278,5 +281,7 @@ def evaluate(config: CartesianEvalConfig = CartesianEvalConfig(), echo=print) ->
     overrides = {k: v for k, v in (("omega_n", config.omega_n), ("zeta", config.zeta)) if v is not None}
     jobs = [(label, robot, case, seed, overrides) for robot in config.robots for case in config.cases
             for label in labels if runs_in(label, case) for seed in config.seeds]
-    echo(f"evaluate {ENV_ID}: {len(jobs)} episodes on {config.workers} worker(s)")
+    skipped = sorted({(label, case) for robot in config.robots for case in config.cases for label in labels if not runs_in(label, case)})
+    echo(f"evaluate {ENV_ID}: {len(jobs)} episodes on {config.workers} worker(s)"
+         + (f"; skipped (no obstacle in the case): {', '.join(f'{l} in {c}' for l, c in skipped)}" if skipped else ""))
     return run_grid(config, jobs, run_episode, summarize, format_table, plot, "cartesian.png", echo)

@@ -31,7 +31,8 @@ def results_table(rows) -> str:
            "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r['robot']} | {r['case']} | `{r['controller']}` | {_fmt(r['rms_error'])} | {_fmt(r['rms_error_ci95'], 2)} | "
-                   f"{_fmt(r['max_error'])} | {r['torque_rms']:.2f} | {r['torque_tv']:.0f} | {_fmt(r['settle_time'])} | {r['unstable']}/{r['episodes']} |")
+                   f"{_fmt(r['max_error'])} | {r['torque_rms']:.2f} | {r['torque_tv']:.0f} | "
+                   f"{'∞' if r['case'] == 'regulation' and r['settle_time'] is None else _fmt(r['settle_time'])} | {r['unstable']}/{r['episodes']} |")
     return "\n".join(out)
 
 
@@ -74,7 +75,8 @@ def bench_table(runs) -> str:
 
 CARTESIAN_COLUMNS = [("rms_position", "RMS pos (m)"), ("rms_orientation", "RMS ori (rad)"), ("min_manipulability", "min w"),
                      ("min_limit_margin", "min margin"), ("max_collision_steps", "contact steps (max)"),
-                     ("max_cyclic_drift", "drift / lap (rad, max)"), ("max_settle_time", "settle (s, max)"),
+                     ("max_cyclic_drift", "drift / lap (rad, max)"), ("final_drift", "last lap's drift (rad)"),
+                     ("max_settle_time", "settle (s, max)"),
                      ("worst_max_speed_ratio", "max ǀq̇ǀ/limit")]
 
 
@@ -85,7 +87,10 @@ def cartesian_results_table(rows) -> str:
         cells = []
         for key, _ in CARTESIAN_COLUMNS:
             v = r[key]
-            cells.append(str(v) if isinstance(v, int) and not isinstance(v, bool) else _fmt(v))
+            if key == "max_settle_time" and r["case"] == "regulation" and v is None:
+                cells.append("∞")  # results.json writes ∞ (did not settle) as null, like "not defined"
+            else:
+                cells.append(str(v) if isinstance(v, int) and not isinstance(v, bool) else _fmt(v))
         out.append(f"| {r['robot']} | {r['case']} | `{r['controller']}` | " + " | ".join(cells) + f" | {r['unstable']}/{r['episodes']} |")
     return "\n".join(out)
 

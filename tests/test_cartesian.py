@@ -78,7 +78,7 @@ def test_spaces_and_observation_layout(env_factory):
     q, qd = u.robot.state()
     np.testing.assert_allclose(obs[:7], q, rtol=1e-6)
     np.testing.assert_allclose(obs[14:17], u._ref_p[0], rtol=1e-6)  # x: p (start on the path)
-    assert obs[20] >= 0 and abs(np.linalg.norm(obs[17:21]) - 1) < 1e-6  # quaternion (x, y, z, w), w ≥ 0
+    assert abs(np.linalg.norm(obs[17:21]) - 1) < 1e-6 and obs[17:21] @ u._quat_ref > 0  # quaternion (x, y, z, w)
     np.testing.assert_allclose(obs[21:27], u._ref_v[0], atol=1e-6)  # ẋ = J q̇(0) = x̄̇(0)
     np.testing.assert_allclose(obs[46:52], 0, atol=1e-6)  # pose error
     assert info["position_error"] < 1e-9 and info["orientation_error"] < 1e-9
@@ -144,6 +144,8 @@ def test_residual_acts_in_the_controllers_command_space(env_factory):
     ({"path_kwargs": {"plane": "uv"}}, "plane"),
     ({"obstacle": True, "obstacle_radius": 0}, "obstacle_radius"),
     ({"initial_arm_angle": float("nan")}, "initial_arm_angle"),
+    ({"initial_arm_angle": "0.3"}, "initial_arm_angle"),
+    ({"obstacle": "yes"}, "obstacle must be True or False"),
     ({"controller": "clik_pinv", "controller_kwargs": {"k": 2000}}, "k·dt"),
 ])
 def test_bad_arguments_name_the_problem(kwargs, match):
@@ -157,11 +159,43 @@ def test_bad_reset_options(env_factory, options, match):
         env_factory().reset(seed=0, options=options)
 
 
-def test_obstacle_objective_without_obstacle_is_named(env_factory):
-    env = env_factory(controller="clik_nullspace", controller_kwargs={"objective": "obstacle"})
+def test_obstacle_objective_without_obstacle_is_named():
+    with pytest.raises(ValueError, match="obstacle=True"):
+        gym.make(ENV_ID, controller="clik_nullspace", controller_kwargs={"objective": "obstacle"})
+
+
+def test_quaternion_observation_is_continuous_near_the_pandas_hand_down_home(env_factory):
+    """The Panda's home orientation has w ≈ 0: a w ≥ 0 sign rule would flip all four components on tiny
+    rotations. Under random residuals the measured quaternion must move smoothly."""
+    env = env_factory(controller="clik_pinv", cycles=1)
     env.reset(seed=0)
-    with pytest.raises(RuntimeError, match="obstacle=True"):
-        env.step(np.zeros(7))
+    rng = np.random.default_rng(0)
+    previous = None
+    for _ in range(100):
+        obs, *_ = env.step(rng.uniform(-1, 1, 7))
+        if previous is not None:
+            assert np.linalg.norm(obs[17:21] - previous) < 0.2
+        previous = obs[17:21].copy()
+
+
+@pytest.mark.parametrize("seed", [4, 21])
+def test_obstacle_rule_redraws_placements_where_the_elbow_moves_too_little(env_factory, seed):
+    env = env_factory(controller="clik_pinv", obstacle=True, cycles=1)
+    _, info = env.reset(seed=seed)
+    assert info["obstacle_clearance"] > 0.005
+
+
+def test_unreachable_initial_arm_angle_is_named(env_factory):
+    with pytest.raises(ValueError, match="initial_arm_angle 3.0 rad is not reachable"):
+        env_factory(initial_arm_angle=3.0).reset(seed=0)
+
+
+def test_zero_initial_offset_starts_at_rest(env_factory):
+    env = env_factory(controller="clik_pinv", cycles=1)
+    _, info = env.reset(seed=0, options={"initial_offset": [0.0, 0.0, 0.0]})
+    assert np.all(info["qd"] == 0) and info["position_error"] < 1e-9
+    _, info = env.reset(seed=0)
+    assert np.linalg.norm(info["qd"]) > 0.1  # on the path, moving with it
 
 
 def test_six_joint_arm_has_no_redundancy_to_use():
@@ -194,10 +228,16 @@ def test_pseudo_inverse_is_not_repeatable_and_augmented_is(env_factory):
     assert drift["clik_augmented"] <= 1e-6 and drift["clik_pinv"] >= 1e-3, drift
 
 
-def test_null_space_manipulability_raises_the_minimum_by_20_percent(env_factory):
-    w = {name: series(run(env_factory(controller=name, controller_kwargs=kw, initial_arm_angle=0.3)), "manipulability").min()
-         for name, kw in (("clik_pinv", None), ("clik_nullspace", {"objective": "manipulability"}))}
-    assert w["clik_nullspace"] >= 1.2 * w["clik_pinv"], w
+def test_null_space_manipulability_raises_the_minimum(env_factory):
+    """The README's elbow_out figures: per seed 0–2, the path's min manipulability with the projected gradient
+    over clik_pinv's; ≥ 1.2× on the mean, and a raise on every seed (the gradient is local: on seed 2 the
+    start posture is already near a local maximum and the raise is 1.16×)."""
+    ratios = []
+    for seed in range(3):
+        w = {name: series(run(env_factory(controller=name, controller_kwargs=kw, initial_arm_angle=0.3), seed=seed), "manipulability").min()
+             for name, kw in (("clik_pinv", None), ("clik_nullspace", {"objective": "manipulability"}))}
+        ratios.append(w["clik_nullspace"] / w["clik_pinv"])
+    assert np.mean(ratios) >= 1.2 and min(ratios) >= 1.1, ratios
 
 
 def test_null_space_joint_limits_raises_the_minimum_margin(env_factory):

@@ -58,6 +58,8 @@ def test_joint_limit_objective_gradient_matches_finite_differences(model):
           for e in np.eye(model.nq)]
     np.testing.assert_allclose(grad, fd, atol=1e-8)
     assert joint_limit_objective(0.5 * (model.lower + model.upper), model.lower, model.upper)[0] == 0.0 > w
+    w, grad = joint_limit_objective(np.array([0.5, 3.0]), np.array([0.0, -np.inf]), np.array([1.0, np.inf]))
+    assert w == 0.0 and np.all(grad == 0.0)  # an unlimited joint contributes nothing
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -222,9 +224,11 @@ def test_augmented_holds_the_arm_angle_and_damps_at_algorithmic_singularities(mo
     qd = _qd_r(ctrl, model, q, xd)
     assert abs(model.arm_angle(q)[1] @ qd) < 1e-10  # ψ̇ = K_ψ(ψ̄ − ψ) = 0 at the start
     assert ctrl.diagnostics["algorithmic_singularity"] is False
+    # A kinematic singularity (J itself loses rank) is damped but not counted as algorithmic.
     huge = CLIKAugmented(model, 1e-3, singular_threshold=10.0)
     _qd_r(huge, model, q, xd)
-    assert huge.singular_steps == 1 and np.isfinite(huge.qd_r).all()
+    assert huge.algorithmic_singular_steps == 0 and huge.diagnostics["algorithmic_singularity"] is False
+    assert np.isfinite(huge.qd_r).all()
 
 
 def test_osc_null_space_damping_is_dissipative_and_invisible_to_the_task(model):
@@ -241,7 +245,44 @@ def test_osc_null_space_damping_is_dissipative_and_invisible_to_the_task(model):
     assert qd @ tau_n < 0
 
 
-def test_axis_angle_error_is_an_eigenvector_of_jlog3():
-    """Why Jᵀ K_P x̃ equals the notes' J_Aᵀ K_P x̃ for a scalar orientation stiffness: Jlog3(E)ᵀ e = e."""
-    e = np.array([0.4, -0.3, 0.8])
-    np.testing.assert_allclose(pin.Jlog3(pin.exp3(e)).T @ e, e, atol=1e-12)
+def test_pose_error_jacobian_transpose_equals_the_geometric_one_on_the_error(model):
+    """The Lyapunov argument of osc_pd_gravity: for a constant reference, ∂x̃/∂q = −blockdiag(I, Jlog3(R̄Rᵀ)) J
+    (checked by finite differences), and (∂x̃/∂q)ᵀ x̃ = −Jᵀ x̃ because Jlog3(E)ᵀ e_O = e_O: so with a scalar
+    stiffness per block the notes' J_Aᵀ K_P x̃ (J_A the Jacobian of the error coordinates) is Jᵀ K_P x̃."""
+    rng = np.random.default_rng(10)
+    q = random_q(model, rng, 0.3)
+    p_ref, R_ref = model.forward_kinematics(random_q(model, rng, 0.3))
+
+    def error(x):
+        p, R = model.forward_kinematics(x)
+        return np.concatenate([p_ref - p, orientation_error(R_ref, R)])
+
+    e = error(q)
+    de_dq = np.stack([(error(q + H * u) - error(q - H * u)) / (2 * H) for u in np.eye(model.nq)], axis=1)
+    p, R, J = model.ee_kinematics(q)
+    analytic = -J.copy()
+    analytic[3:] = -pin.Jlog3(pin.exp3(e[3:])) @ J[3:]
+    np.testing.assert_allclose(de_dq, analytic, atol=1e-7)
+    kp = np.r_[np.full(3, 900.0), np.full(3, 25.0)]
+    np.testing.assert_allclose(-de_dq.T @ (kp * e), J.T @ (kp * e), atol=1e-6)
+
+
+#: Postures where the arm angle's gradient lies in the row space of J (σ_min([J; J_ψ]) ≈ 0) while J has full
+#: rank: genuine algorithmic singularities of the augmented Jacobian, found by minimising σ_min([J; J_ψ])
+#: subject to σ_min(J) ≥ 0.08.
+ALGORITHMIC = {"kuka_iiwa": [-0.0026, 0.3363, 1.3379, -0.7696, -0.7116, 0.0, 0.759],
+               "panda": [0.461, 0.0, 0.4826, -3.0666, -0.777, 1.8216, 1.1005]}
+
+
+def test_augmented_detects_and_damps_a_genuine_algorithmic_singularity(model):
+    q = np.array(ALGORITHMIC[model.name])
+    J = model.jacobian(q)
+    j_aug = np.vstack([J, model.arm_angle(q)[1]])
+    assert np.linalg.svd(J, compute_uv=False)[-1] > 0.07 and np.linalg.svd(j_aug, compute_uv=False)[-1] < 1e-3
+    ctrl = CLIKAugmented(model, 1e-3)
+    xd = np.array([0.05, -0.02, 0.03, 0.1, -0.05, 0.02])
+    qd = _qd_r(ctrl, model, q, xd)
+    assert ctrl.diagnostics["algorithmic_singularity"] is True and ctrl.algorithmic_singular_steps == 1
+    # Damped: bounded, and still (nearly) realising the 6-D task, which J alone can do.
+    assert np.linalg.norm(qd) < 20 * np.linalg.norm(np.linalg.pinv(J) @ xd)
+    assert np.linalg.norm(J @ qd - xd) < 0.05 * np.linalg.norm(xd)

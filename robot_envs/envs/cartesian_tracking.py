@@ -23,14 +23,18 @@ REACH_MIN_LIMIT_MARGIN = 0.02
 PLACEMENT_TRIES = 20
 #: Obstacle rule: the sphere penetrates the pinv solution's arm by this much at the elbow's farthest excursion.
 OBSTACLE_PENETRATION = 0.01
+#: ... while clearing the arm by this much at the start.
+OBSTACLE_START_CLEARANCE = 0.005
 #: The elbow: the origin of this arm joint (the Panda's and the iiwa's joint 4).
 ELBOW_JOINT = 3
 
 
-def _quaternion(R: np.ndarray) -> np.ndarray:
-    """(x, y, z, w) with w ≥ 0 (one of the two quaternions of R, chosen so the observation is continuous)."""
+def _quaternion(R: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(x, y, z, w): of the two quaternions of R, the one in the hemisphere of `reference` (the home
+    orientation's), so the observation is continuous for every orientation within 180° of home (a w ≥ 0 rule
+    would flip all four signs near the Panda's hand-down home orientation, where w ≈ 0)."""
     quat = pin.Quaternion(R).coeffs()
-    return quat if quat[3] >= 0 else -quat
+    return quat if quat @ reference >= 0 else -quat
 
 
 class CartesianTrackingEnv(ArmEnv):
@@ -56,7 +60,7 @@ class CartesianTrackingEnv(ArmEnv):
     | block | size | meaning | unit |
     |---|---|---|---|
     | q, q̇ | n, n | measured joint positions, velocities | rad, rad/s |
-    | x | 7 | end-effector position p, then orientation as a quaternion (x, y, z, w), w ≥ 0 | m, – |
+    | x | 7 | end-effector position p, then orientation as a quaternion (x, y, z, w), the sign in the home orientation's hemisphere | m, – |
     | ẋ | 6 | end-effector twist [ṗ; ω] (world frame) | m/s, rad/s |
     | x̄ | 7 | desired p̄, quaternion of R̄ | m, – |
     | x̄̇ | 6 | desired twist [p̄̇; ω̄] | m/s, rad/s |
@@ -65,7 +69,8 @@ class CartesianTrackingEnv(ArmEnv):
 
     ## Rewards
     r = −position_error / position_scale − orientation_error / orientation_scale − action_weight · ‖a‖²/n
-    − collision_penalty · [contact during the step]; −unstable_penalty on a step that ends unstable.
+    − collision_penalty · [contact during the step]; −unstable_penalty on a step that ends unstable. The reward
+    and `info` use the true state; the observation (and the controller) see the noisy one where noise is asked.
 
     ## Starting State
     Per seed the path's centre is the home end-effector position (at the robot's documented home posture,
@@ -78,14 +83,16 @@ class CartesianTrackingEnv(ArmEnv):
     its self-motion to the arm angle ψ₀ (see RobotModel.arm_angle; ≈ 0 at the Panda's home) — and
     q̇(0) = J†(q(0)) x̄̇(0). `reset(options={"initial_offset": d})`
     starts at the inverse kinematics of x̄(0) displaced by d (3 values: position, m; or 6: position and a
-    rotation vector, rad) at rest instead.
+    rotation vector, rad) at rest instead (d = 0: on the path, at rest). An initial_arm_angle that the
+    self-motion cannot reach (joint limits) raises a ValueError naming the home posture's arm angle.
 
     ## Obstacle (obstacle=True)
     A static collision sphere (radius obstacle_radius). Rule: integrate the pseudo-inverse solution of one lap
     on the model; take the time t* at which the elbow (origin of joint 4) is farthest from where it started;
     put the centre on the ray from the elbow's start through its position at t*, beyond it, at the distance at
     which the sphere penetrates the arm (PyBullet collision shapes, posed at q(t*)) by 1 cm. Times at which the
-    arm would already touch the sphere at t = 0 are skipped. The plain clik_pinv therefore drives its elbow
+    arm would be within 5 mm of the sphere at t = 0 are skipped, and placements of the path for which no time
+    qualifies are redrawn (a RuntimeError after 20 draws, or when no draw is reachable). The plain clik_pinv therefore drives its elbow
     into the sphere; contacts are physical (the sphere pushes back) and reported in `info`.
 
     ## Episode End
@@ -165,8 +172,11 @@ class CartesianTrackingEnv(ArmEnv):
             raise ValueError(f"position_scale and orientation_scale must be > 0, got {position_scale}, {orientation_scale}")
         if not collision_penalty >= 0:
             raise ValueError(f"collision_penalty must be >= 0, got {collision_penalty}")
-        if initial_arm_angle is not None and not np.isfinite(initial_arm_angle):
-            raise ValueError(f"initial_arm_angle must be a finite angle (rad) or None, got {initial_arm_angle}")
+        if initial_arm_angle is not None and not (isinstance(initial_arm_angle, (int, float, np.floating, np.integer))
+                                                  and not isinstance(initial_arm_angle, bool) and np.isfinite(initial_arm_angle)):
+            raise ValueError(f"initial_arm_angle must be a finite angle (rad) or None, got {initial_arm_angle!r}")
+        if not isinstance(obstacle, (bool, np.bool_)):
+            raise ValueError(f"obstacle must be True or False, got {obstacle!r}")
         self.initial_arm_angle = initial_arm_angle
         if obstacle and not obstacle_radius > 0:
             raise ValueError(f"obstacle_radius must be > 0 m, got {obstacle_radius}")
@@ -193,6 +203,9 @@ class CartesianTrackingEnv(ArmEnv):
         except Exception:
             self.close()
             raise
+        if getattr(self.controller, "requires_obstacle", False) and not obstacle:
+            self.close()
+            raise ValueError("this controller's objective is 'obstacle': make the env with obstacle=True")
         space = getattr(self.controller, "command_space", "torque")
         if space not in ("torque", "joint_velocity"):
             self.close()
@@ -215,6 +228,7 @@ class CartesianTrackingEnv(ArmEnv):
         self._unstable = False
         p_home, R_home = self.plant_model.forward_kinematics(self.model.home)
         self._home_pose = (p_home, R_home)
+        self._quat_ref = pin.Quaternion(R_home).coeffs().copy()
 
     # -- reset: path, start, obstacle ---------------------------------------------------------------
     def _pinv_lap(self, path, q0: np.ndarray, dt: float = 0.004):
@@ -260,28 +274,55 @@ class CartesianTrackingEnv(ArmEnv):
         return q, False
 
     def _place_path(self):
+        """Draw placements until one is reachable (and, with the obstacle, the rule can place the sphere)."""
         p_home, R_home = self._home_pose
+        lap_samples = int(round(self.path_config.lap_seconds / 0.004)) + 1
+        last, swivelled, reachable, travel = None, 0, 0, 0.0
         for _ in range(PLACEMENT_TRIES):
             path = make_path(self.path_kind, self.np_random, p_home, R_home, self.path_config)
             p0, R0, _, _ = path.sample(np.zeros(1))
             q0, ok = self.plant_model.inverse_kinematics(p0[0], R0[0], self.model.home)
-            if ok and self.initial_arm_angle is not None:
-                q0, ok = self._swivel(q0, self.initial_arm_angle)
             if not ok:
                 continue
+            if self.initial_arm_angle is not None:
+                q0, ok = self._swivel(q0, self.initial_arm_angle)
+                if not ok:
+                    continue
+                swivelled += 1
+            last = (path, q0)
             t, qs, errs, ws, margins = self._pinv_lap(path, q0)
-            if (len(t) == int(round(self.path_config.lap_seconds / 0.004)) + 1 and errs.max() <= REACH_POSITION_TOLERANCE
+            if not (len(t) == lap_samples and errs.max() <= REACH_POSITION_TOLERANCE
                     and ws.min() >= REACH_MIN_MANIPULABILITY and margins.min() >= REACH_MIN_LIMIT_MARGIN):
-                return path, q0, (t, qs), True
+                continue
+            reachable += 1
+            if self.obstacle is not None:
+                placed, moved = self._place_obstacle(qs)
+                travel = max(travel, moved)
+                if not placed:
+                    continue
+            return path, q0, True
+        if self.initial_arm_angle is not None and swivelled == 0:
+            raise ValueError(f"initial_arm_angle {self.initial_arm_angle} rad is not reachable along the self-motion at the path's "
+                             f"start in {PLACEMENT_TRIES} draws (joint limits or the arm angle's own singularity); the home "
+                             f"posture's is {self.plant_model.arm_angle(self.model.home)[0]:.3f} rad")
+        if last is None:
+            raise ValueError(f"the inverse kinematics of the {self.path_kind} path's start failed in {PLACEMENT_TRIES} draws")
+        if self.obstacle is not None:
+            if reachable == 0:
+                raise RuntimeError(f"obstacle=True needs a reachable path (the rule follows its pseudo-inverse solution); none of "
+                                   f"{PLACEMENT_TRIES} placements of the {self.path_kind} path (radius {self.path_config.radius} m) was")
+            raise RuntimeError(f"the obstacle rule found no placement in {PLACEMENT_TRIES} draws: the pseudo-inverse solution's "
+                               f"elbow moves {100 * travel:.1f} cm at most on this path, and the sphere must penetrate the arm by "
+                               f"{100 * OBSTACLE_PENETRATION:.0f} cm there while clearing it by {100 * OBSTACLE_START_CLEARANCE:.1f} cm at "
+                               "the start; use a larger radius or obstacle=False")
         warnings.warn(f"no reachable placement of the {self.path_kind} path (radius {self.path_config.radius} m) in "
                       f"{PLACEMENT_TRIES} draws: the last one is used and info['path_reachable'] is False", stacklevel=3)
-        return path, (q0 if ok else self.model.home.copy()), None, False
+        return last[0], last[1], False
 
-    def _place_obstacle(self, lap) -> None:
-        """The documented rule (class docstring): a sphere the pinv solution's elbow runs into."""
-        t, qs = lap
-        elbow = self.plant_model.joint_origins
-        e_path = np.array([elbow(q, (ELBOW_JOINT,))[0][0] for q in qs])
+    def _place_obstacle(self, qs) -> tuple[bool, float]:
+        """The documented rule (class docstring) on the pinv solution qs of one lap: (placed, the elbow's largest
+        excursion from its start in m)."""
+        e_path = np.array([self.plant_model.joint_origins(q, (ELBOW_JOINT,))[0][0] for q in qs])
         travel = np.linalg.norm(e_path - e_path[0], axis=1)
         sphere, robot = self.obstacle, self.robot
         zero = np.zeros(self.n)
@@ -290,24 +331,22 @@ class CartesianTrackingEnv(ArmEnv):
                 break
             direction = (e_path[i] - e_path[0]) / travel[i]
 
-            def penetration(s):
+            def clearance(s):
                 sphere.move(e_path[i] + s * direction)
                 robot.set_state(qs[i], zero)
                 return sphere.clearance(robot)
 
             lo, hi = 0.0, 0.5
-            if penetration(lo) > -OBSTACLE_PENETRATION:
+            if clearance(lo) > -OBSTACLE_PENETRATION:
                 continue
             for _ in range(30):
                 mid = 0.5 * (lo + hi)
-                lo, hi = (mid, hi) if penetration(mid) < -OBSTACLE_PENETRATION else (lo, mid)
-            centre = e_path[i] + lo * direction
-            sphere.move(centre)
+                lo, hi = (mid, hi) if clearance(mid) < -OBSTACLE_PENETRATION else (lo, mid)
+            sphere.move(e_path[i] + lo * direction)
             robot.set_state(qs[0], zero)
-            if sphere.clearance(robot) > 0.02:
-                return
-        raise RuntimeError("could not place the obstacle by the rule (the elbow hardly moves on this path); "
-                           "use a larger radius or obstacle=False")
+            if sphere.clearance(robot) > OBSTACLE_START_CLEARANCE:
+                return True, float(travel.max())
+        return False, float(travel.max())
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -321,14 +360,10 @@ class CartesianTrackingEnv(ArmEnv):
                 raise ValueError(f"initial_offset must be 3 finite values (m) or 6 (m, then a rotation vector in rad), got {options['initial_offset']}")
             offset[: len(d)] = d
         self.world.restore_state(self._initial_state)
-        self.path, q0, lap, self.path_reachable = self._place_path()
+        self.path, q0, self.path_reachable = self._place_path()
         grid = np.arange(self.episode_steps * self.frame_skip + 1) * self.physics_dt
         self._ref_p, self._ref_R, self._ref_v, self._ref_a = self.path.sample(grid)
-        if self.obstacle is not None:
-            if lap is None:
-                raise RuntimeError("the path is not reachable, so the obstacle rule (which follows the pinv solution) cannot place the sphere")
-            self._place_obstacle(lap)
-        if offset.any():
+        if options and "initial_offset" in options:
             q0, ok = self.plant_model.inverse_kinematics(self._ref_p[0] + offset[:3], pin.exp3(offset[3:]) @ self._ref_R[0], q0)
             if not ok:
                 raise ValueError(f"initial_offset {offset} puts the start pose out of reach")
@@ -347,7 +382,8 @@ class CartesianTrackingEnv(ArmEnv):
         self._applied = np.zeros((self.frame_skip + 1, self.n))
         q, qd = self.robot.state()
         obs, info = self._observe(q, qd, 0)
-        info["time"] = 0.0
+        info.update({"collision": False, "torque": np.zeros(self.n), "torque_variation": 0.0, "saturation": 0.0, "time": 0.0,
+                     "unstable": False})
         return obs, info
 
     # -- step ---------------------------------------------------------------------------------------
@@ -407,6 +443,8 @@ class CartesianTrackingEnv(ArmEnv):
                     "qd": np.where(np.isfinite(qd), qd, np.nan), "path_reachable": bool(self.path_reachable)}
             if self.obstacle is not None:
                 info["obstacle_clearance"] = np.nan
+            if self.controller is not None and getattr(self.controller, "diagnostics", None) is not None:
+                info["controller"] = dict(self.controller.diagnostics)
             reward = -self.unstable_penalty
         else:
             obs, info = self._observe(q, qd, end)
@@ -431,7 +469,7 @@ class CartesianTrackingEnv(ArmEnv):
         error = np.concatenate([self._ref_p[k] - p, pin.log3(self._ref_R[k] @ R.T)])
         pm, Rm, Jm = (p, R, J) if qm is q else model.ee_kinematics(qm)
         error_m = error if qm is q else np.concatenate([self._ref_p[k] - pm, pin.log3(self._ref_R[k] @ Rm.T)])
-        obs = np.concatenate([qm, qdm, pm, _quaternion(Rm), Jm @ qdm, self._ref_p[k], _quaternion(self._ref_R[k]),
+        obs = np.concatenate([qm, qdm, pm, _quaternion(Rm, self._quat_ref), Jm @ qdm, self._ref_p[k], _quaternion(self._ref_R[k], self._quat_ref),
                               self._ref_v[k], self._ref_a[k], error_m]).astype(np.float32)
         self._last_obs = obs
         info = {"position_error": float(np.linalg.norm(error[:3])), "orientation_error": float(np.linalg.norm(error[3:])),

@@ -36,9 +36,12 @@ def joint_limit_margin(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> f
 
 
 def joint_limit_objective(q, lower, upper) -> tuple[float, np.ndarray]:
-    """w(q) = −1/(2n) Σ ((q_i − q̄_i)/(q_iM − q_im))², q̄_i the mid-range, and its gradient ∂w/∂q (notes, ch. 1)."""
-    mid, span = 0.5 * (lower + upper), upper - lower
-    r = (q - mid) / span
+    """w(q) = −1/(2n) Σ ((q_i − q̄_i)/(q_iM − q_im))², q̄_i the mid-range, and its gradient ∂w/∂q (notes, ch. 1);
+    joints without finite limits contribute nothing."""
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    lo, hi = np.where(finite, lower, -1.0), np.where(finite, upper, 1.0)
+    span = hi - lo
+    r = np.where(finite, (q - 0.5 * (lo + hi)) / span, 0.0)
     n = len(q)
     return float(-np.sum(r * r) / (2 * n)), -r / (span * n)
 
