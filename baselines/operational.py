@@ -1,11 +1,12 @@
 """Operational-space control (chapter 5.2 of the notes), torque commands, for redundant arms too.
 
 Pose error x̃ = [p̄ − p; e_O], e_O the axis-angle of R̄Rᵀ (world frame), with the geometric Jacobian J
-(world-aligned). Departure from the notes' analytic Jacobian J_A of a minimal representation φ: the
-Panda's and the iiwa's hand-down orientations sit at |φ| ≈ π for φ = log R, where J_A is singular. With the
-axis-angle error nothing is lost in PD + gravity: for a scalar orientation stiffness the notes' J_Aᵀ K_P x̃
-equals Jᵀ K_P x̃ exactly (Jlog3ᵀ e_O = e_O), and V = ½q̇ᵀBq̇ + ½x̃ᵀK_P x̃ gives V̇ = −q̇ᵀJᵀK_D J q̇ − (null-space
-damping) ≤ 0 as in the notes. Inverse dynamics becomes resolved-acceleration control (Luh, Walker & Paul
+(world-aligned). Departure from the notes' minimal representation φ and its analytic Jacobian: with φ = log R
+the difference φ̄ − φ jumps at the branch cut ‖φ‖ = π, and the Panda's hand-down home sits on it (‖log R‖ =
+π; the iiwa's 2.50 rad). At a fixed pose the notes' argument carries over with J_A the Jacobian of the error
+coordinates, ∂x̃/∂q = −blockdiag(I, Jlog3(R̄Rᵀ)) J: since Jlog3(E)ᵀ e_O = e_O, J_Aᵀ K_P x̃ = Jᵀ K_P x̃ for a
+scalar stiffness per block, and V = ½q̇ᵀBq̇ + ½x̃ᵀK_P x̃ gives V̇ = −q̇ᵀJᵀK_D J q̇ − (null-space damping) ≤ 0,
+for regulation as in the notes. Inverse dynamics becomes resolved-acceleration control (Luh, Walker & Paul
 1980), exponentially stable with the axis-angle error for small errors (Caccavale, Natale, Siciliano &
 Villani 1998). Where the notes stop (a square J_A), the redundant arm gets J† and a null-space term.
 """

@@ -87,8 +87,8 @@ def cartesian_results_table(rows) -> str:
         cells = []
         for key, _ in CARTESIAN_COLUMNS:
             v = r[key]
-            if key == "max_settle_time" and r["case"] == "regulation" and v is None:
-                cells.append("∞")  # results.json writes ∞ (did not settle) as null, like "not defined"
+            if v is None and ((key == "max_settle_time" and r["case"] == "regulation") or (key.startswith("rms_") and r["unstable"])):
+                cells.append("∞")  # results.json writes ∞ (never settled; diverged) as null, like "not defined"
             else:
                 cells.append(str(v) if isinstance(v, int) and not isinstance(v, bool) else _fmt(v))
         out.append(f"| {r['robot']} | {r['case']} | `{r['controller']}` | " + " | ".join(cells) + f" | {r['unstable']}/{r['episodes']} |")
