@@ -8,6 +8,7 @@ Cases (Panda and iiwa by default; 3 seeds each):
   elbow_far     the same from initial_arm_angle 1.0 rad (joints 1–2 nearer their limits)
   obstacle      default circle, 3 laps, with the sphere of the documented rule (the pinv elbow's way)
   regulation    a fixed pose (radius 0), 6 s, starting 5 cm per axis and 0.1 rad away, at rest
+  noisy         default circle, 3 laps, encoder noise 1e-4 rad and velocity noise 1e-3 rad/s (std)
   out_of_reach  a 0.45 m line along x through the start (0.1 laps/s, 2 laps): it leaves the workspace
                 (full stretch) and passes near the base axis
 Metrics per episode:
@@ -19,9 +20,11 @@ Metrics per episode:
       final_drift: the last lap's ‖q(NT) − q((N−1)T)‖ (a late excursion and a steady drift look alike in the max)
   settle_time: regulation only: the time after which ‖p̄ − p‖ ≤ 1 mm and ‖q̇‖ < 1e-3 rad/s (s; inf: never)
   max_speed_ratio: max over steps and joints of |q̇_i| / velocity limit_i
+  torque_tv: mean over env steps of Σ‖τ_k − τ_{k−1}‖₁ (N·m per env step; chattering, e.g. from noise)
   nonfinite_obs: any non-finite observation (must never happen); unstable; seconds (wall clock)
 Controller labels: the registry names, and clik_nullspace:<objective> for the three objectives (the obstacle
-objective only in the obstacle case).
+objective only in the obstacle case), and clik_pinv:ff_accel (differentiate_feedback=False: q̈_r from the
+feed-forward part only) in the noisy case only.
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ LABELS = {
     "clik_nullspace:joint_limits": ("clik_nullspace", {"objective": "joint_limits"}),
     "clik_nullspace:obstacle": ("clik_nullspace", {"objective": "obstacle"}),
     "clik_augmented": ("clik_augmented", {}),
+    "clik_pinv:ff_accel": ("clik_pinv", {"differentiate_feedback": False}),
     "osc_pd_gravity": ("osc_pd_gravity", {}),
     "osc_inverse_dynamics": ("osc_inverse_dynamics", {}),
 }
@@ -54,13 +58,14 @@ CASES = {
     "obstacle": dict(env={"obstacle": True}, options=None, after_first_lap=True),
     "regulation": dict(env={"radius": 0.0, "frequency": 1 / 6, "cycles": 1}, options={"initial_offset": [0.05, -0.05, 0.05, 0.1, 0.0, 0.0]},
                        after_first_lap=False),
+    "noisy": dict(env={"encoder_noise_std": 1e-4, "velocity_noise_std": 1e-3}, options=None, after_first_lap=True),
     "out_of_reach": dict(env={"path": "line", "radius": 0.45, "frequency": 0.1, "cycles": 2,
                               "path_kwargs": {"plane": "xz", "placement_spread": 0.0}}, options=None, after_first_lap=False),
 }
 SETTLE_POSITION = 1e-3
 SETTLE_SPEED = 1e-3
 METRICS = ("rms_position", "max_position", "rms_orientation", "max_orientation", "min_manipulability", "min_limit_margin",
-           "collision_steps", "min_clearance", "cyclic_drift", "first_lap_closure", "final_drift", "settle_time", "max_speed_ratio", "seconds")
+           "collision_steps", "min_clearance", "cyclic_drift", "first_lap_closure", "final_drift", "settle_time", "max_speed_ratio", "torque_tv", "seconds")
 
 
 @dataclass
@@ -95,6 +100,7 @@ class CartesianEpisode:
     final_drift: float
     settle_time: float
     max_speed_ratio: float
+    torque_tv: float
     nonfinite_obs: bool
     unstable: bool
     path_reachable: bool
@@ -103,8 +109,12 @@ class CartesianEpisode:
 
 
 def runs_in(label: str, case: str) -> bool:
-    """The obstacle objective needs the obstacle; everything else runs everywhere."""
-    return label != "clik_nullspace:obstacle" or case == "obstacle"
+    """The obstacle objective needs the obstacle; the ff_accel variant is about noise; the rest runs everywhere."""
+    if label == "clik_nullspace:obstacle":
+        return case == "obstacle"
+    if label == "clik_pinv:ff_accel":
+        return case == "noisy"
+    return True
 
 
 def run_episode(label: str, robot: str, case: str, seed: int, spec_overrides: dict | None = None) -> CartesianEpisode:
@@ -125,7 +135,7 @@ def run_episode(label: str, robot: str, case: str, seed: int, spec_overrides: di
         vmax = base.robot.limits.velocity
         q_laps = [info["q"]]
         t, pos, ori, w, margin, clear, speed, qd_norm = [], [], [], [], [], [], [], []
-        collisions, nonfinite = 0, False
+        collisions, nonfinite, tv = 0, False, []
         start = time.perf_counter()
         step = 0
         while True:
@@ -141,6 +151,7 @@ def run_episode(label: str, robot: str, case: str, seed: int, spec_overrides: di
             qd_norm.append(float(np.linalg.norm(info["qd"])))
             clear.append(info.get("obstacle_clearance", math.nan))
             collisions += bool(info["collision"])
+            tv.append(info["torque_variation"])
             if step % lap_steps == 0:
                 q_laps.append(info["q"])
             if terminated or truncated:
@@ -174,7 +185,8 @@ def run_episode(label: str, robot: str, case: str, seed: int, spec_overrides: di
         cyclic_drift=float(steps[1:].max()) if len(steps) > 1 and not unstable else math.nan,
         first_lap_closure=float(steps[0]) if len(steps) and not unstable else math.nan,
         final_drift=float(steps[-1]) if len(steps) > 1 and not unstable else math.nan,
-        settle_time=settle, max_speed_ratio=float(np.nanmax(speed)), nonfinite_obs=nonfinite, unstable=unstable,
+        settle_time=settle, max_speed_ratio=float(np.nanmax(speed)), torque_tv=float(np.mean(np.asarray(tv)[window])),
+        nonfinite_obs=nonfinite, unstable=unstable,
         path_reachable=bool(info.get("path_reachable", True)), seconds=seconds,
         traces={"t": t.tolist(), "position_error": pos.tolist(), "manipulability": list(map(float, w)), "limit_margin": list(map(float, margin)),
                 "clearance": list(map(float, clear)), "speed_ratio": speed},
@@ -215,12 +227,13 @@ def _g(x, digits=3):
 
 def format_table(rows: list[dict]) -> str:
     head = (f"{'robot':10s} {'case':12s} {'controller':30s} {'RMS pos m':>10s} {'RMS ori':>9s} {'min w':>7s} {'margin':>7s} "
-            f"{'coll':>5s} {'drift/lap':>9s} {'settle':>6s} {'|q̇|/lim':>8s} {'unst':>4s}")
+            f"{'coll':>5s} {'drift/lap':>9s} {'settle':>6s} {'|q̇|/lim':>8s} {'τ TV':>8s} {'unst':>4s}")
     lines = [head, "-" * len(head)]
     for r in rows:
         lines.append(f"{r['robot']:10s} {r['case']:12s} {r['controller']:30s} {_g(r['rms_position']):>10s} {_g(r['rms_orientation']):>9s} "
                      f"{_g(r['min_manipulability']):>7s} {_g(r['min_limit_margin']):>7s} {r['max_collision_steps']:5d} "
-                     f"{_g(r['max_cyclic_drift']):>9s} {_g(r['max_settle_time']):>6s} {_g(r['worst_max_speed_ratio']):>8s} {r['unstable']:4d}")
+                     f"{_g(r['max_cyclic_drift']):>9s} {_g(r['max_settle_time']):>6s} {_g(r['worst_max_speed_ratio']):>8s} "
+                     f"{_g(r['torque_tv']):>8s} {r['unstable']:4d}")
     return "\n".join(lines)
 
 
@@ -281,7 +294,7 @@ def evaluate(config: CartesianEvalConfig = CartesianEvalConfig(), echo=print) ->
     overrides = {k: v for k, v in (("omega_n", config.omega_n), ("zeta", config.zeta)) if v is not None}
     jobs = [(label, robot, case, seed, overrides) for robot in config.robots for case in config.cases
             for label in labels if runs_in(label, case) for seed in config.seeds]
-    skipped = sorted({(label, case) for robot in config.robots for case in config.cases for label in labels if not runs_in(label, case)})
+    skipped = sorted({(label, case) for case in config.cases for label in labels if not runs_in(label, case)})
     echo(f"evaluate {ENV_ID}: {len(jobs)} episodes on {config.workers} worker(s)"
-         + (f"; skipped (no obstacle in the case): {', '.join(f'{l} in {c}' for l, c in skipped)}" if skipped else ""))
+         + (f"; not run (variant tied to another case): {', '.join(f'{l} in {c}' for l, c in skipped)}" if skipped else ""))
     return run_grid(config, jobs, run_episode, summarize, format_table, plot, "cartesian.png", echo)

@@ -127,10 +127,10 @@ def main(argv: list[str] | None = None) -> int:
     ev = sub.add_parser("evaluate", help="run every baseline on every registered env; table, JSON, CSV, plots under runs/")
     ev.add_argument("--env", choices=("all", "joint", "cartesian"), default="all",
                     help="JointTracking-v0 (results in --out), CartesianTracking-v0 (in --out/cartesian), or both (default)")
-    ev.add_argument("--controllers", type=_csv(str), help="comma-separated (default: all; clik_nullspace:<objective> for Cartesian)")
+    ev.add_argument("--controllers", type=_csv(str), help="comma-separated (default: all; Cartesian: clik_nullspace:<objective>, clik_pinv:ff_accel)")
     ev.add_argument("--robots", type=_csv(str), help="comma-separated (default: panda,kuka_iiwa,panda_pybullet_data; Cartesian: panda,kuka_iiwa)")
     ev.add_argument("--cases", type=_csv(str), help="comma-separated (default: all): joint nominal,payload,regulation; "
-                    "Cartesian nominal,elbow_out,elbow_far,obstacle,regulation,out_of_reach")
+                    "Cartesian nominal,elbow_out,elbow_far,obstacle,regulation,noisy,out_of_reach")
     ev.add_argument("--seeds", type=_csv(int), help="comma-separated ints (default: 0,1,2)")
     ev.add_argument("--episode-seconds", type=float, default=10.0,
                     help="JointTracking: episode length for nominal and payload (payload is measured over the last half); regulation runs 3 s")

@@ -77,7 +77,7 @@ CARTESIAN_COLUMNS = [("rms_position", "RMS pos (m)"), ("rms_orientation", "RMS o
                      ("min_limit_margin", "min margin"), ("max_collision_steps", "contact steps (max)"),
                      ("max_cyclic_drift", "drift / lap (rad, max)"), ("final_drift", "last lap's drift (rad)"),
                      ("max_settle_time", "settle (s, max)"),
-                     ("worst_max_speed_ratio", "max ǀq̇ǀ/limit")]
+                     ("worst_max_speed_ratio", "max ǀq̇ǀ/limit"), ("torque_tv", "τ TV (N·m/step)")]
 
 
 def cartesian_results_table(rows) -> str:

@@ -277,3 +277,15 @@ def test_leaving_the_workspace_dls_stays_bounded_and_pinv_is_truncated_as_unstab
         pinv = run(env_factory(controller="clik_pinv", **OUT_OF_REACH))
     assert pinv[-1]["unstable"] and len(pinv) - 1 < 1000
     assert np.isinf(pinv[-1]["position_error"]) and np.all(np.isfinite(series(pinv[:-1], "q")))
+
+
+def test_feedback_free_acceleration_feedforward_tames_encoder_noise(env_factory):
+    """Differentiating K x̃ amplifies encoder noise by K/dt; differentiate_feedback=False leaves it out."""
+    out = {}
+    for flag in (True, False):
+        env = env_factory(controller="clik_pinv", controller_kwargs={"differentiate_feedback": flag}, cycles=1,
+                          encoder_noise_std=1e-4)
+        infos = run(env)
+        out[flag] = (np.mean(series(infos, "torque_variation")[50:]), rms(series(infos, "position_error")[50:]))
+    assert out[False][0] * 10 < out[True][0], out
+    assert out[False][1] < 1e-4 and out[True][1] < 1e-4, out
