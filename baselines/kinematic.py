@@ -16,6 +16,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dposv as _dposv
 
 from baselines import gains as G
 from baselines.base import BaseController
@@ -84,8 +85,13 @@ class _CLIK(BaseController):
         if self.q_r is None:
             self.q_r = q.copy()
         p, R, J = self.model.ee_kinematics(q)
-        error = np.concatenate([reference.p - p, pin.log3(reference.R @ R.T)])
-        both = self.joint_velocity(q, J, np.column_stack([reference.v + self.k * error, reference.v]))
+        task = np.empty((6, 2))
+        task[:3, 0] = reference.p - p
+        task[3:, 0] = pin.log3(reference.R @ R.T)
+        task[:, 0] *= self.k
+        task[:, 0] += reference.v
+        task[:, 1] = reference.v
+        both = self.joint_velocity(q, J, task)
         qd_r, qd_ff = both[:, 0], both[:, 1]
         if residual is not None:
             qd_r = qd_r + residual
@@ -105,12 +111,16 @@ class _CLIK(BaseController):
         return tau
 
 
+def _spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A⁻¹b for a symmetric positive-definite A by Cholesky (LAPACK dposv: a quarter of np.linalg.solve's
+    overhead on 6×6, which counts at 1 kHz); NaN where A is not positive definite (singular JJᵀ)."""
+    _, x, info = _dposv(A, b)
+    return x if info == 0 else np.full(np.shape(b), np.nan)
+
+
 def _pinv_apply(J: np.ndarray, xd: np.ndarray) -> np.ndarray:
-    """J† xd = Jᵀ(JJᵀ)⁻¹ xd; NaN where JJᵀ is exactly singular (the env then ends the episode as unstable)."""
-    try:
-        return J.T @ np.linalg.solve(J @ J.T, xd)
-    except np.linalg.LinAlgError:
-        return np.full((J.shape[1],) + np.shape(xd)[1:], np.nan)
+    """J† xd = Jᵀ(JJᵀ)⁻¹ xd; NaN where JJᵀ is singular (the env then ends the episode as unstable)."""
+    return J.T @ _spd_solve(J @ J.T, xd)
 
 
 class CLIKPseudoInverse(_CLIK):
@@ -180,7 +190,7 @@ class CLIKDampedLeastSquares(_CLIK):
         lam2 = self.gains.damping_max**2 * (1.0 - (w / w0) ** 2) if w < w0 else 0.0
         self.diagnostics["damping"] = float(np.sqrt(lam2))
         self.diagnostics["singular"] = w < w0
-        return J.T @ np.linalg.solve(jjt + lam2 * np.eye(6), xd)
+        return J.T @ _spd_solve(jjt + lam2 * np.eye(6), xd)
 
 
 OBJECTIVES = ("manipulability", "joint_limits", "obstacle")
@@ -268,7 +278,7 @@ class CLIKNullSpace(CLIKPseudoInverse):
         return (1.0 - clearance / d0) ** 2 * ((d[i] / dist[i]) @ jacobians[i])
 
     def joint_velocity(self, q, J, xd):
-        jjt_inv_j = np.linalg.solve(J @ J.T, J)
+        jjt_inv_j = _spd_solve(J @ J.T, J)
         qd = jjt_inv_j.T @ xd
         if self.k0:
             grad = self.gradient(q, J)
