@@ -73,6 +73,20 @@ class ArmEnv(gym.Env):
         """Whether any noise or unmodelled viscous friction runs in the inner loop (the slower path)."""
         return self.encoder_noise_std > 0 or self.velocity_noise_std > 0 or self.torque_noise_std > 0 or bool(np.any(self.viscous > 0))
 
+    def _measured(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, q̇) as the sensors report them: plus Gaussian encoder and velocity noise where asked."""
+        rng = self.np_random
+        q_m = q + self.encoder_noise_std * rng.standard_normal(self.n) if self.encoder_noise_std > 0 else q
+        qd_m = qd + self.velocity_noise_std * rng.standard_normal(self.n) if self.velocity_noise_std > 0 else qd
+        return q_m, qd_m
+
+    def _disturbance(self, qd: np.ndarray) -> np.ndarray:
+        """The plant-side torque the controller does not know: −F_v q̇ plus Gaussian torque noise (N·m)."""
+        disturbance = -self.viscous * qd
+        if self.torque_noise_std > 0:
+            disturbance = disturbance + self.torque_noise_std * self.np_random.standard_normal(self.n)
+        return disturbance
+
     def _check_action(self, action) -> np.ndarray:
         """The action as a float array clipped to [-1, 1]; a wrong shape or a non-finite value raises."""
         action = np.asarray(action, dtype=float)

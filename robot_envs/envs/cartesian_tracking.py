@@ -383,7 +383,7 @@ class CartesianTrackingEnv(ArmEnv):
         q, qd = self.robot.state()
         obs, info = self._observe(q, qd, 0)
         info.update({"collision": False, "torque": np.zeros(self.n), "torque_variation": 0.0, "saturation": 0.0, "time": 0.0,
-                     "unstable": False})
+                     "unstable": False}, **self._diagnostics())
         return obs, info
 
     # -- step ---------------------------------------------------------------------------------------
@@ -404,7 +404,7 @@ class CartesianTrackingEnv(ArmEnv):
         log = applied.append
         rp, rR, rv, ra = self._ref_p, self._ref_R, self._ref_v, self._ref_a
         sphere, contact = self.obstacle, False
-        noisy, rng = self.noisy, self.np_random
+        noisy = self.noisy
         tau = None
         try:
             for k in range(k0, k0 + self.frame_skip):
@@ -414,16 +414,9 @@ class CartesianTrackingEnv(ArmEnv):
                 elif not noisy:
                     tau = ctrl(JointState(q, qd, k * dt), CartesianReference(rp[k], rR[k], rv[k], ra[k]), command)
                 else:
-                    q_m = q + self.encoder_noise_std * rng.standard_normal(n) if self.encoder_noise_std > 0 else q
-                    qd_m = qd + self.velocity_noise_std * rng.standard_normal(n) if self.velocity_noise_std > 0 else qd
+                    q_m, qd_m = self._measured(q, qd)
                     tau = ctrl(JointState(q_m, qd_m, k * dt), CartesianReference(rp[k], rR[k], rv[k], ra[k]), command)
-                if noisy:
-                    disturbance = -self.viscous * qd
-                    if self.torque_noise_std > 0:
-                        disturbance = disturbance + self.torque_noise_std * rng.standard_normal(n)
-                    log(apply(tau, disturbance))
-                else:
-                    log(apply(tau))
+                log(apply(tau, self._disturbance(qd)) if noisy else apply(tau))
                 physics_step()
                 if sphere is not None and not contact:
                     contact = sphere.in_contact(self.robot)
@@ -443,8 +436,6 @@ class CartesianTrackingEnv(ArmEnv):
                     "qd": np.where(np.isfinite(qd), qd, np.nan), "path_reachable": bool(self.path_reachable)}
             if self.obstacle is not None:
                 info["obstacle_clearance"] = np.nan
-            if self.controller is not None and getattr(self.controller, "diagnostics", None) is not None:
-                info["controller"] = dict(self.controller.diagnostics)
             reward = -self.unstable_penalty
         else:
             obs, info = self._observe(q, qd, end)
@@ -453,17 +444,13 @@ class CartesianTrackingEnv(ArmEnv):
         self._unstable = unstable
         truncated = unstable or self._step_count >= self.episode_steps
         info.update({"collision": contact, "torque": self._tau_prev.copy(), "torque_variation": tv, "saturation": saturation,
-                     "time": self._step_count * self.control_dt, "unstable": unstable})
+                     "time": self._step_count * self.control_dt, "unstable": unstable}, **self._diagnostics())
         return obs, float(reward), False, truncated, info
 
     # -- helpers ------------------------------------------------------------------------------------
     def _observe(self, q, qd, k):
         """Observation and the pose part of info at physics sample k (true state; measured = noisy copy)."""
-        qm, qdm = q, qd
-        if self.encoder_noise_std > 0:
-            qm = q + self.encoder_noise_std * self.np_random.standard_normal(self.n)
-        if self.velocity_noise_std > 0:
-            qdm = qd + self.velocity_noise_std * self.np_random.standard_normal(self.n)
+        qm, qdm = self._measured(q, qd)
         model = self.plant_model
         p, R, J = model.ee_kinematics(q)
         error = np.concatenate([self._ref_p[k] - p, pin.log3(self._ref_R[k] @ R.T)])
@@ -478,6 +465,9 @@ class CartesianTrackingEnv(ArmEnv):
                 "path_reachable": bool(self.path_reachable)}
         if self.obstacle is not None:
             info["obstacle_clearance"] = self.obstacle.clearance(self.robot)
-        if self.controller is not None and getattr(self.controller, "diagnostics", None) is not None:
-            info["controller"] = dict(self.controller.diagnostics)
         return obs, info
+
+    def _diagnostics(self) -> dict:
+        """{"controller": the controller's diagnostics}, where it keeps any."""
+        diagnostics = getattr(self.controller, "diagnostics", None)
+        return {} if diagnostics is None else {"controller": dict(diagnostics)}

@@ -203,19 +203,14 @@ class JointTrackingEnv(ArmEnv):
                     log(apply(tau))
                     physics_step()
             else:
-                rng = self.np_random
                 for k in range(k0, k0 + self.frame_skip):
                     q, qd = state()
                     if ctrl is None:
                         tau = command
                     else:
-                        q_m = q + self.encoder_noise_std * rng.standard_normal(n) if self.encoder_noise_std > 0 else q
-                        qd_m = qd + self.velocity_noise_std * rng.standard_normal(n) if self.velocity_noise_std > 0 else qd
+                        q_m, qd_m = self._measured(q, qd)
                         tau = ctrl(JointState(q_m, qd_m, k * dt), JointReference(rq[k], rqd[k], rqdd[k]), command)
-                    disturbance = -self.viscous * qd
-                    if self.torque_noise_std > 0:
-                        disturbance = disturbance + self.torque_noise_std * rng.standard_normal(n)
-                    log(apply(tau, disturbance))
+                    log(apply(tau, self._disturbance(qd)))
                     physics_step()
         except ValueError as exc:
             if tau is not None and np.shape(tau) != (n,):
@@ -246,11 +241,7 @@ class JointTrackingEnv(ArmEnv):
 
     # -- helpers ---------------------------------------------------------------------------------
     def _observation(self, q, qd, k):
-        qm, qdm = q, qd
-        if self.encoder_noise_std > 0:
-            qm = q + self.encoder_noise_std * self.np_random.standard_normal(self.n)
-        if self.velocity_noise_std > 0:
-            qdm = qd + self.velocity_noise_std * self.np_random.standard_normal(self.n)
+        qm, qdm = self._measured(q, qd)
         obs = np.concatenate([qm, qdm, self._ref_q[k], self._ref_qd[k], self._ref_qdd[k], self._ref_q[k] - qm]).astype(np.float32)
         self._last_obs = obs
         return obs
