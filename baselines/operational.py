@@ -22,6 +22,7 @@ import pinocchio as pin
 from baselines import gains as G
 from baselines.base import BaseController
 from robot_envs.control import CartesianReference, JointState
+from robot_envs.model.kinematics import pose_error
 
 Vector = Optional[Sequence[float]]
 
@@ -49,7 +50,7 @@ class OSCGains:
 
 def _pose_error(model, q, reference):
     p, R, J = model.ee_kinematics(q)
-    return np.concatenate([reference.p - p, pin.log3(reference.R @ R.T)]), J
+    return pose_error(reference.p, reference.R, p, R), J
 
 
 class OSCPDGravity(BaseController):

@@ -12,7 +12,7 @@ from gymnasium import spaces
 from robot_envs.cartesian_paths import PATHS, PathConfig, make_path
 from robot_envs.control import CARTESIAN_CONTROLLERS, CartesianReference, JointState, build_config, make_controller
 from robot_envs.envs.base import ArmEnv
-from robot_envs.model.kinematics import joint_limit_margin, manipulability
+from robot_envs.model.kinematics import joint_limit_margin, manipulability, pose_error
 from robot_envs.sim import Sphere
 
 OBS_BLOCKS = (("q", "n"), ("qd", "n"), ("x", 7), ("xd", 6), ("x_ref", 7), ("xd_ref", 6), ("xdd_ref", 6), ("pose_error", 6))
@@ -241,7 +241,7 @@ class CartesianTrackingEnv(ArmEnv):
         q = q0.copy()
         for i in range(len(t)):
             pc, Rc, J = model.ee_kinematics(q)
-            e = np.concatenate([p[i] - pc, pin.log3(R[i] @ Rc.T)])
+            e = pose_error(p[i], R[i], pc, Rc)
             qs.append(q.copy())
             errs.append(np.linalg.norm(e[:3]))
             ws.append(manipulability(J))
@@ -453,9 +453,9 @@ class CartesianTrackingEnv(ArmEnv):
         qm, qdm = self._measured(q, qd)
         model = self.plant_model
         p, R, J = model.ee_kinematics(q)
-        error = np.concatenate([self._ref_p[k] - p, pin.log3(self._ref_R[k] @ R.T)])
+        error = pose_error(self._ref_p[k], self._ref_R[k], p, R)
         pm, Rm, Jm = (p, R, J) if qm is q else model.ee_kinematics(qm)
-        error_m = error if qm is q else np.concatenate([self._ref_p[k] - pm, pin.log3(self._ref_R[k] @ Rm.T)])
+        error_m = error if qm is q else pose_error(self._ref_p[k], self._ref_R[k], pm, Rm)
         obs = np.concatenate([qm, qdm, pm, _quaternion(Rm, self._quat_ref), Jm @ qdm, self._ref_p[k], _quaternion(self._ref_R[k], self._quat_ref),
                               self._ref_v[k], self._ref_a[k], error_m]).astype(np.float32)
         self._last_obs = obs

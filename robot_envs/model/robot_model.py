@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from robot_envs import urdf
-from robot_envs.model.kinematics import arm_angle_and_jacobian
+from robot_envs.model.kinematics import arm_angle_and_jacobian, pose_error
 from robot_envs.robots import robot_spec
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -117,7 +117,7 @@ class RobotModel:
         q = np.array(q_seed, dtype=float)
         for _ in range(max_iterations):
             pc, Rc, J = self.ee_kinematics(q)
-            err = np.concatenate([p - pc, pin.log3(R @ Rc.T)])
+            err = pose_error(p, R, pc, Rc)
             if np.linalg.norm(err) < tolerance:
                 return q, True
             jjt = J @ J.T + 1e-8 * np.eye(6)
