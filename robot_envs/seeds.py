@@ -1,0 +1,13 @@
+"""The project's two disjoint seed sets.
+
+Gains, bounds and objective weights (ω_n per robot, the robust bound ρ, the null-space k₀, the DLS schedule)
+are chosen on TUNING_SEEDS; `robot-envs evaluate`, the README's tables and the tests that quote a bar run on
+EVALUATION_SEEDS, which no choice of the project looked at.
+"""
+
+#: Seeds whose references and placements the project's default gains were chosen on.
+TUNING_SEEDS: tuple[int, ...] = tuple(range(10))
+#: Seeds the results are reported on (evaluate's default; the bars in the tests).
+EVALUATION_SEEDS: tuple[int, ...] = (100, 101, 102)
+
+assert not set(TUNING_SEEDS) & set(EVALUATION_SEEDS)
