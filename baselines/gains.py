@@ -12,8 +12,11 @@ gains, used for the PID as well so that the two place the same three poles.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+
+from robot_envs.seeds import TUNING_SEEDS
 
 
 @dataclass(frozen=True)
@@ -29,7 +32,8 @@ class Spec:
 
 
 #: Default spec per robot. ω_n is the largest round value up to 20 rad/s for which torque-level gains from diag B(q₀)
-#: stay discrete-stable at 1 kHz along the default trajectories: max dt·eig(B(q)⁻¹ K_D) ≤ 1.5 (the
+#: stay discrete-stable at 1 kHz along the default references of the tuning seeds (robot_envs.seeds.TUNING_SEEDS):
+#: max dt·eig(B(q)⁻¹ K_D) ≤ 1.5 (the
 #: Panda's joints 1 and 3 align at q₂ = 0, where B(q)⁻¹ is 60× larger than diag B(q₀)⁻¹ in one
 #: direction). `robot-envs gains` prints the resulting gains; a URDF given by path gets the
 #: conservative fallback.
@@ -82,22 +86,33 @@ def pi_cascade(spec: Spec, b) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def decentralized_damping_number(model, dt: float, spec: Spec, postures) -> float:
     """max over the postures of dt·eig(B(q)⁻¹ K_D) with K_D = 2ζω_n diag B(q₀): the discrete-time stability
     number of a torque-level decentralized loop at physics step dt (it must stay below 2; the defaults keep
-    it ≤ 1.5 along the default trajectories)."""
+    it ≤ 1.5 along the default references of the tuning seeds)."""
     b = np.diag(model.inertia_matrix(model.home))
     kd = 2.0 * spec.zeta * spec.omega_n * b
     return float(max(np.linalg.eigvals(np.linalg.solve(model.inertia_matrix(q), np.diag(kd))).real.max() for q in postures) * dt)
 
 
-def reference_states(model, seeds=range(10), samples: int = 101) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(q̄, q̄̇, q̄̈) visited by the default JointTracking references (multisine, 10 s) for the given seeds."""
+def reference_states(model, seeds=TUNING_SEEDS, samples: int = 101) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(q̄, q̄̇, q̄̈) visited by the default JointTracking references (multisine, 10 s) for the given seeds
+    (default: the tuning seeds, on which every gain and bound of the baselines is chosen). Read-only arrays,
+    cached: every robust controller an env builds sizes its bound on them."""
+    return _reference_states(tuple(model.home), tuple(model.lower), tuple(model.upper), tuple(model.velocity_limit),
+                             tuple(seeds), samples)
+
+
+@lru_cache(maxsize=16)
+def _reference_states(home, lower, upper, velocity_limit, seeds, samples):
     from robot_envs.trajectories import make_trajectory
 
     t = np.linspace(0.0, 10.0, samples)
-    parts = [make_trajectory("multisine", np.random.default_rng(seed), model.home, model.lower, model.upper, 10.0,
-                             velocity_limit=model.velocity_limit).sample(t) for seed in seeds]
-    return tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
+    parts = [make_trajectory("multisine", np.random.default_rng(seed), np.array(home), np.array(lower), np.array(upper), 10.0,
+                             velocity_limit=np.array(velocity_limit)).sample(t) for seed in seeds]
+    out = tuple(np.concatenate([p[i] for p in parts]) for i in range(3))
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
-def reference_postures(model, seeds=range(10), samples: int = 101) -> np.ndarray:
+def reference_postures(model, seeds=TUNING_SEEDS, samples: int = 101) -> np.ndarray:
     """The postures q̄ of reference_states."""
     return reference_states(model, seeds, samples)[0]

@@ -17,6 +17,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from baselines import gains as G
 from baselines.base import BaseController
 from robot_envs.control import JointReference, JointState, per_joint
+from robot_envs.seeds import TUNING_SEEDS
 
 Vector = Optional[Sequence[float]]
 
@@ -174,9 +175,13 @@ class ComputedTorque(_JointController):
 
 @dataclass(frozen=True)
 class RobustGains:
-    """omega_n (rad/s), zeta: spec of the nominal loop; rho (rad/s²): bound on the uncertainty ‖η‖,
-    default rho_margin × the largest ‖η‖ along the default references for an unmodelled end-effector load
+    """omega_n (rad/s), zeta: spec of the nominal loop; rho (rad/s²): a constant bound on the uncertainty ‖η‖,
+    default rho_margin × the largest ‖η‖ along the tuning seeds' references for an unmodelled end-effector load
     of `uncertainty_payload` kg (the margin covers η's growth off the reference, see _size_rho);
+    bound: "constant" (ρ as above) or "state_dependent" (the notes' ρ(‖ξ‖) = β₀ + β₁‖ξ‖ + β₂‖ξ‖², see
+    _size_betas; rho and rho_margin are then unused);
+    inertia_estimate: "model" (B̂ = the model's B(q)) or "constant" (the notes' B̂ = 2/(B_M + B_m) I, B_m, B_M the
+    bounds of eig B⁻¹ for payloads 0 … uncertainty_payload along the tuning references; n̂ stays the model's);
     layer_gain_dt: the gain inside the boundary layer times dt (sets ε; stability needs < 2);
     sliding_slope (1/s): P is chosen so that z ∝ q̃̇ + λq̃ with λ = sliding_slope (default ω_n)."""
 
@@ -185,13 +190,24 @@ class RobustGains:
     rho: Optional[float] = None
     uncertainty_payload: float = 3.0
     rho_margin: float = 2.0
+    bound: str = "constant"
+    inertia_estimate: str = "model"
     layer_gain_dt: float = 0.2
     sliding_slope: Optional[float] = None
 
 
+#: Samples per tuning-seed reference for the robust law's sizing (every 0.25 s of the 10 s references).
+_SIZING_SAMPLES = 41
+
+
 class RobustInverseDynamics(ComputedTorque):
     """Robust inverse dynamics: τ = B̂(q)(q̄̈ + K_D q̃̇ + K_P q̃ + w) + n̂, w = ρ z/‖z‖ (ρ z/ε inside
-    ‖z‖ < ε), z = DᵀQξ, ξ = [q̃; q̃̇], H̃ᵀQ + QH̃ = −P."""
+    ‖z‖ < ε), z = DᵀQξ, ξ = [q̃; q̃̇], H̃ᵀQ + QH̃ = −P; ρ constant or ρ(‖ξ‖) = β₀ + β₁‖ξ‖ + β₂‖ξ‖².
+
+    ε = ρ₀ q22 dt / layer_gain_dt (ρ₀ = ρ, or β₀), so the gain inside the layer on q̃̇ is layer_gain_dt/dt at
+    ξ = 0 and layer_gain_dt·ρ(‖ξ‖)/β₀ /dt with the state-dependent bound (discrete-stable while that stays < 2;
+    the notes' ε is a constant). Every sup the sizing needs is a max over samples of the tuning seeds'
+    references (and of the joint box for the load's n), not a proof."""
 
     Gains = RobustGains
 
@@ -199,6 +215,10 @@ class RobustInverseDynamics(ComputedTorque):
         g, n = self.gains, self.n
         if not 0 < g.layer_gain_dt < 2:
             raise ValueError(f"layer_gain_dt must be in (0, 2) for a stable boundary layer, got {g.layer_gain_dt}")
+        if g.bound not in ("constant", "state_dependent"):
+            raise ValueError(f"bound must be 'constant' or 'state_dependent', got {g.bound!r}")
+        if g.inertia_estimate not in ("model", "constant"):
+            raise ValueError(f"inertia_estimate must be 'model' or 'constant', got {g.inertia_estimate!r}")
         self.kp, self.kd = G.pd(self.spec, np.ones(n))
         lam = g.sliding_slope if g.sliding_slope is not None else self.spec.omega_n
         if not 0 < lam < 2 * self.spec.zeta * self.spec.omega_n:
@@ -212,35 +232,116 @@ class RobustInverseDynamics(ComputedTorque):
         self.DtQ = self.Q[n:, :].copy()
         if not g.rho_margin >= 1:
             raise ValueError(f"rho_margin must be >= 1, got {g.rho_margin}")
+        if not g.uncertainty_payload >= 0:
+            raise ValueError(f"uncertainty_payload must be >= 0 kg, got {g.uncertainty_payload}")
+        self._loaded = self.model.perturbed(payload_mass=g.uncertainty_payload)
+        self._states = G.reference_states(self.model, seeds=TUNING_SEEDS, samples=_SIZING_SAMPLES)
+        #: (B_m, B_M): bounds of eig B(q)⁻¹ for payloads from 0 to uncertainty_payload (B grows with the load's
+        #: mass, so the extremes are at the two ends); only the constant B̂ and the state-dependent ρ need them.
+        needs_bounds = g.inertia_estimate == "constant" or g.bound == "state_dependent"
+        self.inverse_inertia_bounds = self._inverse_inertia_bounds() if needs_bounds else None
+        #: B̂ = b̂ I with b̂ = 2/(B_M + B_m) (kg·m²), or None for the model's B(q).
+        self.b_hat = 2.0 / sum(self.inverse_inertia_bounds) if g.inertia_estimate == "constant" else None
         self.alpha = float("nan")
-        self.rho = float(g.rho) if g.rho is not None else g.rho_margin * self._size_rho(g.uncertainty_payload)
+        self.betas = None
+        if g.bound == "state_dependent":
+            self.betas = self._size_betas()
+            self.rho = self.betas[0]
+        else:
+            self.rho = float(g.rho) if g.rho is not None else g.rho_margin * self._size_rho()
         # Inside the layer w = (ρ/ε) z; its gain on q̃̇ is (ρ/ε)·q22, kept at layer_gain_dt/dt.
         q22 = float(np.max(np.diag(self.DtQ[:, n:])))
         self.eps = self.rho * q22 * self.dt / g.layer_gain_dt
 
-    def _size_rho(self, payload: float) -> float:
-        """max ‖η‖ over the default references' states for a plant carrying `payload` kg the model does not
-        know: on the reference (y = q̄̈) the notes' η = (I − B⁻¹B̂) q̄̈ + B⁻¹(n − n̂), B and n the loaded plant's.
+    def _inertia_estimate(self, q) -> np.ndarray:
+        return self.b_hat * np.eye(self.n) if self.b_hat is not None else self.model.inertia_matrix(q)
+
+    def _inverse_inertia_bounds(self) -> tuple[float, float]:
+        low, high = np.inf, 0.0
+        for q in self._states[0]:
+            low = min(low, 1.0 / np.linalg.eigvalsh(self._loaded.inertia_matrix(q)).max())
+            high = max(high, 1.0 / np.linalg.eigvalsh(self.model.inertia_matrix(q)).min())
+        return float(low), float(high)
+
+    def _mismatch(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """(B, I − B⁻¹B̂) at q, B the loaded plant's."""
+        b_true = self._loaded.inertia_matrix(q)
+        return b_true, np.eye(self.n) - np.linalg.solve(b_true, self._inertia_estimate(q))
+
+    def _size_rho(self) -> float:
+        """max ‖η‖ over the tuning references' states for a plant carrying the unmodelled payload: on the
+        reference (y = q̄̈) the notes' η = (I − B⁻¹B̂) q̄̈ + B⁻¹(n − n̂), B and n the loaded plant's.
 
         Off the reference η also carries (I − B⁻¹B̂)(K_D q̃̇ + K_P q̃ + w); with a payload ‖I − B⁻¹B̂‖ exceeds 1
         on the Panda and the iiwa, so the notes' sufficient condition (α < 1) cannot hold and no ρ is
         guaranteed: the margin applied by the caller is a heuristic, not a bound."""
-        loaded = self.model.perturbed(payload_mass=payload)
         worst, self.alpha = 0.0, 0.0
-        for q, qd, qdd in zip(*G.reference_states(self.model, seeds=range(3), samples=61)):
-            b_true = loaded.inertia_matrix(q)
-            mismatch = b_true @ qdd + loaded.nonlinear_effects(q, qd) - self.model.inverse_dynamics(q, qd, qdd)
-            worst = max(worst, float(np.linalg.norm(np.linalg.solve(b_true, mismatch))))
+        for q, qd, qdd in zip(*self._states):
+            b_true, mismatch = self._mismatch(q)
+            n_error = self._loaded.nonlinear_effects(q, qd) - self.model.nonlinear_effects(q, qd)
+            worst = max(worst, float(np.linalg.norm(mismatch @ qdd + np.linalg.solve(b_true, n_error))))
             #: α = max ‖I − B⁻¹B̂‖₂ along the references: the notes' robust law needs α < 1.
-            self.alpha = max(self.alpha, float(np.linalg.norm(np.eye(self.n) - np.linalg.solve(b_true, self.model.inertia_matrix(q)), 2)))
+            self.alpha = max(self.alpha, float(np.linalg.norm(mismatch, 2)))
         return worst
+
+    def _size_betas(self) -> np.ndarray:
+        """(β₀, β₁, β₂) of ρ(‖ξ‖) as in the notes: ‖η‖ ≤ α(Q_M + ‖K‖‖ξ‖ + ρ) + B_M Φ(‖ξ‖) < ρ gives
+        β₀ = (αQ_M + B_M α₀)/(1−α), β₁ = (α‖K‖ + B_M α₁)/(1−α), β₂ = B_M α₂/(1−α), with Q_M = sup‖q̄̈‖,
+        B_M = sup‖B⁻¹‖, α = sup‖I − B⁻¹B̂‖ and Φ = α₀ + α₁‖ξ‖ + α₂‖ξ‖² ≥ ‖ñ‖.
+
+        ñ = n̂ − n is the load's n, −(g_L(q) + C_L(q, q̇)q̇), so ‖ñ‖ ≤ g_M + c_M‖q̇‖² with g_M = sup‖g_L‖,
+        c_M = sup over unit v of ‖C_L(q, v)v‖, and ‖q̇‖ ≤ V_M + ‖ξ‖ (V_M = sup‖q̄̇‖): α₀ = g_M + c_M V_M²,
+        α₁ = 2c_M V_M, α₂ = c_M. Where α ≥ 1 (the model's B̂ with a payload on the Panda or the iiwa) no β
+        satisfies the notes' inequality: the β's then bound only the uncertainty without the switching term's
+        own mismatch, ‖(I − B⁻¹B̂)(q̄̈ + Kξ) − B⁻¹ñ‖ (1 in place of 1 − α), and `guaranteed` is False."""
+        q_ref, qd_ref, qdd_ref = self._states
+        self.alpha = max(float(np.linalg.norm(self._mismatch(q)[1], 2)) for q in q_ref)
+        q_max = float(np.linalg.norm(qdd_ref, axis=1).max())
+        v_max = float(np.linalg.norm(qd_ref, axis=1).max())
+        b_max = self.inverse_inertia_bounds[1]
+        # The load's n at postures off the references too: the references and uniform draws in the joint box.
+        rng = np.random.default_rng(TUNING_SEEDS[0])
+        postures = np.concatenate([q_ref, rng.uniform(self.model.lower, self.model.upper, (len(q_ref), self.n))])
+        directions = np.concatenate([np.eye(self.n), rng.standard_normal((3 * self.n, self.n))])
+        directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+        g_max, c_max, zero = 0.0, 0.0, np.zeros(self.n)
+        for q in postures:
+            g_load = self._loaded.nonlinear_effects(q, zero) - self.model.nonlinear_effects(q, zero)
+            g_max = max(g_max, float(np.linalg.norm(g_load)))
+            for v in directions:
+                c_load = self._loaded.nonlinear_effects(q, v) - self.model.nonlinear_effects(q, v) - g_load
+                c_max = max(c_max, float(np.linalg.norm(c_load)))
+        #: (α₀, α₁, α₂) of Φ(‖ξ‖) ≥ ‖ñ‖ (N·m, N·m per unit ‖ξ‖, per unit ‖ξ‖²).
+        self.phi = np.array([g_max + c_max * v_max**2, 2.0 * c_max * v_max, c_max])
+        self.guaranteed = self.alpha < 1.0
+        gain_norm = float(np.sqrt(self.kp[0] ** 2 + self.kd[0] ** 2))  # ‖K‖₂ of K = [K_P K_D], both scalar × I
+        scale = 1.0 / (1.0 - self.alpha) if self.guaranteed else 1.0
+        return scale * np.array([self.alpha * q_max + b_max * self.phi[0], self.alpha * gain_norm + b_max * self.phi[1],
+                                 b_max * self.phi[2]])
 
     def outer_loop(self, state, ref):
         e, ed = ref.q - state.q, ref.qd - state.qd
-        z = self.DtQ @ np.concatenate([e, ed])
+        xi = np.concatenate([e, ed])
+        z = self.DtQ @ xi
         norm = float(np.sqrt(z @ z))
-        w = z * (self.rho / max(norm, self.eps))
+        if self.betas is None:
+            rho = self.rho
+        else:
+            size = float(np.sqrt(xi @ xi))
+            rho = self.betas[0] + size * (self.betas[1] + size * self.betas[2])
+        w = z * (rho / max(norm, self.eps))
         return ref.qdd + self.kd * ed + self.kp * e + w
+
+    def __call__(self, state, reference, residual=None):
+        y = self.outer_loop(state, reference)
+        if self.b_hat is None:
+            tau = self._rnea(self._model, self._data, state.q, state.qd, y)
+        else:
+            tau = self.b_hat * y + pin.nonLinearEffects(self._model, self._data, state.q, state.qd)
+        return tau if residual is None else tau + residual
+
+    def torque(self, state, ref):
+        return self(state, ref)
 
 
 @dataclass(frozen=True)
