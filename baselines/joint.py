@@ -348,13 +348,17 @@ class RobustInverseDynamics(ComputedTorque):
 class AdaptiveGains:
     """omega_n (rad/s), zeta: spec (Λ = ω_n, K_D = (2ζ−1)ω_n b: both error poles at ω_n when ζ = 1);
     adaptation_rate γ and normalization ν: K_π⁻¹ = γ I / (1 + ‖Y‖²_F / ν²); normalization=None gives the
-    notes' constant K_π⁻¹ = γ I; freeze_on_saturation: no update while the commanded τ exceeds an effort
+    notes' constant K_π⁻¹ = γ I (the law of the notes' Lyapunov proof); friction: append the friction
+    columns [diag q̇, diag sgn q̇] to Y and estimate F_v, F_s per joint from 0; friction_adaptation_rate: γ_f,
+    their block of K_π⁻¹ (default γ); freeze_on_saturation: no update while the commanded τ exceeds an effort
     limit (the plant does not feel that τ, so adapting to it winds the estimate up)."""
 
     omega_n: Optional[float] = None
     zeta: Optional[float] = None
     adaptation_rate: float = 10.0
     normalization: Optional[float] = 10.0
+    friction: bool = False
+    friction_adaptation_rate: Optional[float] = None
     freeze_on_saturation: bool = True
 
 
@@ -362,13 +366,21 @@ class AdaptiveInverseDynamics(_JointController):
     """Slotine–Li adaptive control: τ = Y(q, q̇, q̇_r, q̈_r) π̂ + K_D σ, π̂̇ = K_π⁻¹ Yᵀ σ, with
     q̇_r = q̄̇ + Λq̃, q̈_r = q̄̈ + Λq̃̇, σ = q̇_r − q̇.
 
-    Departure from the notes: the gain is normalized, K_π⁻¹ = γI/(1 + ‖Y‖²_F/ν²) (the normalized gradient
-    law of Ioannou & Sun, Robust Adaptive Control, ch. 8). At 1 kHz a constant γI large enough to learn a
-    2 kg payload in seconds drives the light wrist links' inertia estimates through zero within one env step
-    after a 0.2 rad step error (B̂ indefinite, divergence); the normalization bounds the per-step update
-    where ‖Y‖ is large and leaves smooth tracking, where ‖Y‖ ≲ ν, at the notes' law. Second departure: the
-    update is frozen while the commanded torque exceeds an effort limit (the UR5 after a 0.2 rad step error
-    saturates for 0.4 s, and adapting to torques the plant never received drove the error to 0.78 rad)."""
+    The notes' law is the constant gain K_π⁻¹ = γI (`normalization=None`): with it
+    V = ½σᵀBσ + q̃ᵀΛK_Dq̃ + ½π̃ᵀK_ππ̃ has V̇ = −q̃̇ᵀK_Dq̃̇ − q̃ᵀΛK_DΛq̃ (tested on an exact run). With friction
+    columns (`friction=True`, Y_f = [diag q̇, diag sgn q̇]) the plant τ = Yπ + F_v q̇ + F_s sgn q̇ stays linear in
+    the parameters and the proof is unchanged, K_π⁻¹ = blockdiag(γI, γ_f I).
+
+    Departure from the notes (the default): the gain is normalized, K_π⁻¹ = γI/(1 + ‖Y‖²_F/ν²) (the
+    normalized gradient law of Ioannou & Sun, Robust Adaptive Control, ch. 8). The notes' Lyapunov proof does
+    not cover it: with a time-varying gain V's π̃ term no longer cancels σᵀYπ̃ (and Ioannou & Sun's proof is
+    for a different error signal), so V̇ ≤ 0 is not shown for it. Why it is the default: at 1 kHz a constant
+    γI large enough to learn a 2 kg payload in seconds drives the light wrist links' inertia estimates
+    through zero within one env step after a 0.2 rad step error (B̂ indefinite, divergence); the
+    normalization bounds the per-step update where ‖Y‖ is large and leaves smooth tracking, where ‖Y‖ ≲ ν,
+    close to the notes' law. Second departure: the update is frozen while the commanded torque exceeds an
+    effort limit (the UR5 after a 0.2 rad step error saturates for 0.4 s, and adapting to torques the plant
+    never received drove the error to 0.78 rad)."""
 
     Gains = AdaptiveGains
 
@@ -378,29 +390,42 @@ class AdaptiveInverseDynamics(_JointController):
         self.lam = self.spec.omega_n
         self.kd = (2 * self.spec.zeta - 1) * self.spec.omega_n * self.b
         self.gamma = float(self.gains.adaptation_rate)
+        gamma_f = self.gains.friction_adaptation_rate
+        self.gamma_f = self.gamma if gamma_f is None else float(gamma_f)
         nu = self.gains.normalization
-        if self.gamma < 0 or (nu is not None and not nu > 0):
-            raise ValueError(f"adaptation_rate must be >= 0 and normalization > 0 (or None), got {self.gamma}, {nu}")
+        if self.gamma < 0 or self.gamma_f < 0 or (nu is not None and not nu > 0):
+            raise ValueError(f"adaptation_rate and friction_adaptation_rate must be >= 0 and normalization > 0 (or None), "
+                             f"got {self.gamma}, {self.gamma_f}, {nu}")
         self.nu = nu
         self.inv_nu2 = 0.0 if nu is None else 1.0 / nu**2
-        self.pi0 = self.model.parameters()
+        rigid = self.model.parameters()
+        #: π̂ at reset: the model's inertial parameters, then F_v = F_s = 0 with friction columns.
+        self.pi0 = np.concatenate([rigid, np.zeros(2 * self.n)]) if self.gains.friction else rigid
+        #: K_π⁻¹'s diagonal (before normalization).
+        self.rates = np.full(len(self.pi0), self.gamma)
+        self.rates[len(rigid):] = self.gamma_f
         self.effort = np.where(np.isfinite(self.model.effort_limit) & (self.model.effort_limit > 0), self.model.effort_limit, np.inf)
 
     def reset(self):
         self.pi_hat = self.pi0.copy()
+
+    def regressor(self, state, qd_r, qdd_r) -> np.ndarray:
+        """Y(q, q̇, q̇_r, q̈_r), with the friction columns [diag q̇, diag sgn q̇] appended where asked."""
+        y = self.model.slotine_li_regressor(state.q, state.qd, qd_r, qdd_r)
+        return np.hstack([y, self.model.friction_regressor(state.qd)]) if self.gains.friction else y
 
     def __call__(self, state, reference, residual=None):
         e, ed = reference.q - state.q, reference.qd - state.qd
         qd_r = reference.qd + self.lam * e
         qdd_r = reference.qdd + self.lam * ed
         sigma = ed + self.lam * e
-        y = self.model.slotine_li_regressor(state.q, state.qd, qd_r, qdd_r)
+        y = self.regressor(state, qd_r, qdd_r)
         tau = y @ self.pi_hat + self.kd * sigma
         if residual is not None:
             tau = tau + residual
         # The saturation test is on the torque actually commanded, residual included.
         if not (self.gains.freeze_on_saturation and np.any(np.abs(tau) > self.effort)):
-            self.pi_hat += (self.gamma * self.dt / (1.0 + self.inv_nu2 * float(np.sum(y * y)))) * (y.T @ sigma)
+            self.pi_hat += (self.dt / (1.0 + self.inv_nu2 * float(np.sum(y * y)))) * self.rates * (y.T @ sigma)
         return tau
 
     def torque(self, state, ref):

@@ -541,3 +541,99 @@ def test_robust_state_dependent_bound_dominates_eta_off_the_reference():
         if np.linalg.norm(z) >= ctrl.eps:
             assert z @ (eta - w) < 0
     assert worst < 1.0
+
+
+# -- adaptive: the notes' constant gain (reference), the normalized gain, friction columns -------------------
+@pytest.mark.parametrize("friction", [False, True])
+@pytest.mark.parametrize("normalization", [None, 10.0])
+def test_adaptive_one_call_is_the_law(plant, normalization, friction):
+    """τ = Yπ̂ + K_D σ with the π̂ before the call, then π̂ ← π̂ + dt·Γ Yᵀσ, Γ = blockdiag(γI, γ_f I) (÷ 1 + ‖Y‖²_F/ν²)."""
+    model = plant.model
+    gamma, gamma_f = 7.0, 70.0
+    ctrl = baselines.make("adaptive", model, DT, adaptation_rate=gamma, normalization=normalization, friction=friction,
+                          friction_adaptation_rate=gamma_f)
+    q, qd, qdd = _sample_state(model, 7)
+    e, ed = np.full(model.nq, 0.02), np.linspace(-0.1, 0.1, model.nq)
+    state, ref = JointState(q - e, qd - ed, 0.0), JointReference(q, qd, qdd)
+    lam, kd = 12.0, 12.0 * np.diag(model.inertia_matrix(model.home))  # Λ = ω_n, K_D = (2ζ−1)ω_n b at the Panda's spec
+    sigma = ed + lam * e
+    y = model.slotine_li_regressor(state.q, state.qd, qd + lam * e, qdd + lam * ed)
+    pi = model.parameters()
+    if friction:
+        y = np.hstack([y, np.diag(state.qd), np.diag(np.sign(state.qd))])
+        pi = np.concatenate([pi, np.zeros(2 * model.nq)])
+    ctrl.pi_hat = pi + 0.01  # away from the model: the torque must use the current estimate
+    tau = ctrl(state, ref)
+    np.testing.assert_allclose(tau, y @ (pi + 0.01) + kd * sigma, rtol=1e-10, atol=1e-10)
+    rates = np.where(np.arange(len(pi)) < 10 * model.nq, gamma, gamma_f)
+    scale = 1.0 if normalization is None else 1.0 / (1.0 + np.sum(y * y) / normalization**2)
+    np.testing.assert_allclose(ctrl.pi_hat - (pi + 0.01), DT * scale * rates * (y.T @ sigma), rtol=1e-10, atol=1e-16)
+
+
+def _exact_adaptive_run(plant_model, ctrl, seconds, dt):
+    """A closed loop integrated by Pinocchio (semi-implicit Euler at the controller's dt, no PyBullet): regulation
+    at q̄ = q₀ from a 0.1 rad error. Returns the Lyapunov function V(t) of the notes and ∫(q̃̇ᵀK_Dq̃̇ + q̃ᵀΛK_DΛq̃)dt."""
+    n = plant_model.nq
+    q_bar, zero = ctrl.model.home, np.zeros(n)
+    q, qd = q_bar - 0.1, zero.copy()
+    pi_true = plant_model.parameters()
+    ref = JointReference(q_bar, zero, zero)
+    values, dissipated, total = [], [], 0.0
+    for _ in range(int(round(seconds / dt))):
+        e, ed = q_bar - q, -qd
+        sigma = ed + ctrl.lam * e
+        pi_err = ctrl.pi_hat - pi_true
+        values.append(0.5 * sigma @ plant_model.inertia_matrix(q) @ sigma + ctrl.lam * e @ (ctrl.kd * e)
+                      + 0.5 * pi_err @ pi_err / ctrl.gamma)
+        dissipated.append(total)
+        tau = ctrl(JointState(q, qd, 0.0), ref)
+        total += dt * (ed @ (ctrl.kd * ed) + ctrl.lam**2 * e @ (ctrl.kd * e))
+        qd = qd + dt * plant_model.forward_dynamics(q, qd, tau)
+        q = q + dt * qd
+    return np.array(values), np.array(dissipated)
+
+
+def test_adaptive_constant_gain_law_is_the_notes_lyapunov_function(plant, payload_plant):
+    """The notes' constant-gain law on the 2 kg payload, integrated exactly at 0.1 ms for 0.5 s: V = ½σᵀBσ + q̃ᵀΛK_Dq̃
+    + π̃ᵀπ̃/(2γ) never grows, and falls by the dissipation ∫q̃̇ᵀK_Dq̃̇ + q̃ᵀΛK_DΛq̃ (V̇ of the notes) to within 2 %."""
+    dt = 1e-4
+    ctrl = baselines.make("adaptive", plant.model, dt, normalization=None, adaptation_rate=10.0, freeze_on_saturation=False)
+    v, dissipated = _exact_adaptive_run(payload_plant.plant_model, ctrl, 0.5, dt)
+    assert np.diff(v).max() <= 1e-6 * v[0], np.diff(v).max() / v[0]
+    drop = v[0] - v[-1]
+    assert drop > 0.5 * v[0]
+    assert drop == pytest.approx(dissipated[-1], rel=0.02), (drop, dissipated[-1])
+    # Bounded estimates, not convergence (the notes: only Y(π̂ − π) → 0): π̃'s share of V stays below V(0).
+    pi_err = ctrl.pi_hat - payload_plant.plant_model.parameters()
+    assert 0.5 * pi_err @ pi_err / ctrl.gamma <= v[0]
+
+
+def test_adaptive_learns_the_simulated_friction():
+    """PyBullet with viscous and Coulomb friction unknown to the model, 3 s on an evaluation seed: with the friction
+    columns the estimates F̂_v, F̂_s (from 0) move toward the simulated values and the error falls below the law's
+    without them."""
+    from robot_envs.seeds import EVALUATION_SEEDS
+
+    f_v = np.array([1.0, 1.0, 1.0, 1.0, 0.2, 0.2, 0.2])
+    f_s = 0.5 * f_v
+    results = {}
+    for friction in (False, True):
+        env = gym.make(ENV_ID, robot="panda", controller="adaptive", viscous_friction=f_v, coulomb_friction=f_s,
+                       episode_seconds=3.0, controller_kwargs={"friction": friction, "friction_adaptation_rate": 300.0})
+        try:
+            env.reset(seed=EVALUATION_SEEDS[0])
+            errors = []
+            while True:
+                _, _, _, truncated, info = env.step(np.zeros(7))
+                assert not info["unstable"]
+                errors.append(info["tracking_error"])
+                if truncated:
+                    break
+            results[friction] = (rms(errors[-50:]), env.unwrapped.controller.pi_hat[70:].copy())
+        finally:
+            env.close()
+    estimate = results[True][1]
+    truth = np.concatenate([f_v, f_s])
+    assert np.linalg.norm(estimate - truth) <= 0.7 * np.linalg.norm(truth), estimate
+    assert np.all(estimate[:4] > 0.1) and np.all(estimate[7:11] > 0.1), estimate
+    assert results[True][0] <= 0.5 * results[False][0], (results[True][0], results[False][0])

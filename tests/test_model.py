@@ -308,3 +308,18 @@ def test_branching_chain_is_rejected(tmp_path):
         robot_spec(path)
     with pytest.raises(urdf.URDFError):
         RobotModel.from_urdf(path)
+
+
+def test_friction_regressor_is_the_friction_law(model):
+    """[Y(q, q̇, q̇, q̈) Y_f(q̇)] [π; F_v; F_s] = B(q)q̈ + n(q, q̇) + F_v q̇ + F_s sgn(q̇), per joint."""
+    rng = _rng(model, 8)
+    pi = model.parameters()
+    for _ in range(N_SAMPLES):
+        q, qd, qdd = _sample_state(rng, model)
+        qd[0] = 0.0  # sgn(0) = 0: no Coulomb torque at rest
+        f_v, f_s = rng.uniform(0.1, 2.0, model.nq), rng.uniform(0.1, 1.0, model.nq)
+        y = np.hstack([model.slotine_li_regressor(q, qd, qd, qdd), model.friction_regressor(qd)])
+        assert y.shape == (model.nq, 12 * model.nq)
+        expected = model.inverse_dynamics(q, qd, qdd) + f_v * qd + f_s * np.sign(qd)
+        assert _rel(y @ np.concatenate([pi, f_v, f_s]), expected) <= 1e-8
+        assert (y[:, 10 * model.nq:] @ np.concatenate([f_v, f_s]))[0] == 0.0

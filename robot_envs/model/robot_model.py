@@ -191,6 +191,12 @@ class RobotModel:
         y -= 0.25 * pin.computeJointTorqueRegressor(m, d, q, qd - qd_r, self._zeros)
         return y
 
+    @staticmethod
+    def friction_regressor(qd: np.ndarray) -> np.ndarray:
+        """Y_f(q̇) = [diag(q̇) diag(sgn q̇)] (n × 2n): Y_f [F_v; F_s] = F_v q̇ + F_s sgn(q̇), the joint friction
+        torque of viscous coefficients F_v and Coulomb levels F_s (the torque the motor spends on it)."""
+        return np.hstack([np.diag(qd), np.diag(np.sign(qd))])
+
     def parameters(self) -> np.ndarray:
         """π (10n): per body [m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz] (I about the joint
         frame origin), bodies as Pinocchio merges them (fixed links join their parent)."""
