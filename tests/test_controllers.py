@@ -637,3 +637,43 @@ def test_adaptive_learns_the_simulated_friction():
     assert np.linalg.norm(estimate - truth) <= 0.7 * np.linalg.norm(truth), estimate
     assert np.all(estimate[:4] > 0.1) and np.all(estimate[7:11] > 0.1), estimate
     assert results[True][0] <= 0.5 * results[False][0], (results[True][0], results[False][0])
+
+
+def _load_dt_sweep():
+    import importlib.util
+    import os
+
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts", "dt_sweep.py")
+    spec = importlib.util.spec_from_file_location("dt_sweep", path)
+    sweep = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sweep)
+    return sweep
+
+
+#: (measured c, bound on |c/c_dynamic − 1|) on the Panda, seed 100, dt = 1 ms, 3 s (last 2 s), exact model.
+INTEGRATION_LAG = {
+    "computed_torque": (-0.0760, 0.05),
+    "feedforward": (-0.0754, 0.08),
+    "robust": (-0.0427, 0.02),
+    "adaptive_frozen": (-0.0636, 0.09),
+}
+
+
+@pytest.mark.parametrize("name", list(INTEGRATION_LAG))
+def test_nominal_error_is_the_integration_lag_of_the_error_loop(name):
+    """Semi-implicit Euler injects a velocity ½dt q̈: the nominal error is q̃ ≈ c·dt·q̄̈ with c set by the error loop's
+    K_P⁻¹K_D (scripts/dt_sweep.py), not by the model — −0.076 for computed torque against −0.043 for robust's
+    stiffer in-layer loop. The adaptive law with γ = 0 follows its loop's prediction; with adaptation π̂ absorbs a
+    third of the lag (c ≈ −0.052: the estimate drifts off the true parameters to fit an integration error)."""
+    sweep = _load_dt_sweep()
+    controller, kwargs = ("adaptive", {"adaptation_rate": 0.0}) if name == "adaptive_frozen" else (name, None)
+    got = sweep.error_coefficient(controller, seconds=3.0, controller_kwargs=kwargs)
+    measured, tolerance = INTEGRATION_LAG[name]
+    assert got["measured"] == pytest.approx(measured, rel=0.03), got
+    assert abs(got["measured"] / got["dynamic"] - 1) <= tolerance, got
+
+
+def test_adaptation_absorbs_part_of_the_integration_lag():
+    sweep = _load_dt_sweep()
+    got = sweep.error_coefficient("adaptive", seconds=3.0)
+    assert 0.6 <= got["measured"] / got["dynamic"] <= 0.8, got
