@@ -14,9 +14,45 @@ from robot_envs.cartesian_paths import PATHS, PathConfig, make_path
 from robot_envs.control import CartesianReference, JointState
 from robot_envs.model import RobotModel
 from robot_envs.model.kinematics import (arm_angle, joint_limit_margin, joint_limit_objective, manipulability,
-                                         orientation_error)
+                                         orientation_error, quaternion)
 
 H = 1e-6
+
+
+def _rotation_of_quaternion(quat):
+    """R = (w² − vᵀv) I + 2 v vᵀ + 2 w [v]× for the unit quaternion (v, w)."""
+    v, w = quat[:3], quat[3]
+    skew = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return (w * w - v @ v) * np.eye(3) + 2 * np.outer(v, v) + 2 * w * skew
+
+
+def _rss_kib() -> int:
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("VmRSS:"))
+
+
+def test_quaternion_of_a_rotation_matrix():
+    """Every branch of Shepperd's method (near identity; near 180° about x, y, z; random): unit norm, w ≥ 0,
+    and the quaternion's rotation is R."""
+    rng = np.random.default_rng(9)
+    axes = [np.array([0.1, 0.2, 0.3])] + [3.1 * e for e in np.eye(3)] + list(rng.normal(size=(20, 3)))
+    for rotvec in axes:
+        R = pin.exp3(rotvec)
+        quat = quaternion(R)
+        assert abs(np.linalg.norm(quat) - 1) <= 1e-12 and quat[3] >= 0
+        np.testing.assert_allclose(_rotation_of_quaternion(quat), R, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(quaternion(np.eye(3)), [0, 0, 0, 1], atol=0)
+
+
+def test_quaternion_does_not_leak():
+    """pin.Quaternion(R) leaks 80 B per call (Pinocchio 4.1): 50 000 calls would add ~3.8 MiB of RSS."""
+    R = pin.exp3(np.array([0.3, -0.2, 0.5]))
+    for _ in range(1000):
+        quaternion(R)
+    before = _rss_kib()
+    for _ in range(50_000):
+        quaternion(R)
+    assert _rss_kib() - before <= 1024, f"RSS grew {_rss_kib() - before} KiB over 50 000 quaternion(R) calls"
 
 
 @pytest.fixture(scope="module", params=["panda", "kuka_iiwa"])

@@ -12,7 +12,7 @@ from gymnasium import spaces
 from robot_envs.cartesian_paths import PATHS, PathConfig, make_path
 from robot_envs.control import CARTESIAN_CONTROLLERS, CartesianReference, JointState, build_config, make_controller
 from robot_envs.envs.base import ArmEnv
-from robot_envs.model.kinematics import joint_limit_margin, manipulability, pose_error
+from robot_envs.model.kinematics import joint_limit_margin, manipulability, pose_error, quaternion
 from robot_envs.sim import Sphere
 
 OBS_BLOCKS = (("q", "n"), ("qd", "n"), ("x", 7), ("xd", 6), ("x_ref", 7), ("xd_ref", 6), ("xdd_ref", 6), ("pose_error", 6))
@@ -33,7 +33,7 @@ def _quaternion(R: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """(x, y, z, w): of the two quaternions of R, the one in the hemisphere of `reference` (the home
     orientation's), so the observation is continuous for every orientation within 180° of home (a w ≥ 0 rule
     would flip all four signs near the Panda's hand-down home orientation, where w ≈ 0)."""
-    quat = pin.Quaternion(R).coeffs()
+    quat = quaternion(R)
     return quat if quat @ reference >= 0 else -quat
 
 
@@ -228,7 +228,7 @@ class CartesianTrackingEnv(ArmEnv):
         self._unstable = False
         p_home, R_home = self.plant_model.forward_kinematics(self.model.home)
         self._home_pose = (p_home, R_home)
-        self._quat_ref = pin.Quaternion(R_home).coeffs().copy()
+        self._quat_ref = quaternion(R_home)
 
     # -- reset: path, start, obstacle ---------------------------------------------------------------
     def _pinv_lap(self, path, q0: np.ndarray, dt: float = 0.004):

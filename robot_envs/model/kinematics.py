@@ -20,6 +20,31 @@ def pose_error(p_d, R_d, p, R) -> np.ndarray:
     return np.concatenate([p_d - p, orientation_error(R_d, R)])
 
 
+def quaternion(R: np.ndarray) -> np.ndarray:
+    """The unit quaternion (x, y, z, w) of a rotation matrix, w ≥ 0 (Shepperd's method: the largest of
+    w, x, y, z is taken from the trace-like sum, the others from off-diagonal differences).
+
+    Written out because pin.Quaternion(R), built from a 3×3 matrix, leaks 80 bytes per call (Pinocchio 4.1,
+    eigenpy 3.13): two per CartesianTracking observation grew the process by ~0.16 KiB per env step."""
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = np.asarray(R, dtype=float).ravel()
+    diag = (m00 + m11 + m22, m00, m11, m22)
+    k = int(np.argmax(diag))
+    if k == 0:
+        s = 2.0 * np.sqrt(1.0 + diag[0])
+        quat = np.array([(m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s])
+    elif k == 1:
+        s = 2.0 * np.sqrt(1.0 + m00 - m11 - m22)
+        quat = np.array([0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s])
+    elif k == 2:
+        s = 2.0 * np.sqrt(1.0 - m00 + m11 - m22)
+        quat = np.array([(m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s])
+    else:
+        s = 2.0 * np.sqrt(1.0 - m00 - m11 + m22)
+        quat = np.array([(m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s])
+    quat /= np.linalg.norm(quat)
+    return quat if quat[3] >= 0 else -quat
+
+
 def manipulability(J: np.ndarray) -> float:
     """w(q) = √det(J Jᵀ) of the 6×n geometric Jacobian (0 at a singularity)."""
     return float(np.sqrt(max(np.linalg.det(J @ J.T), 0.0)))
