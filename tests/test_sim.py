@@ -14,7 +14,7 @@ from robot_envs.assets.panda_inertial import PANDA_INERTIAL
 from robot_envs.envs.plant import PAYLOAD_LINK, make_plant
 from robot_envs.model import RobotModel
 from robot_envs.robots import ROBOT_NAMES, robot_spec
-from robot_envs.sim import Robot, World
+from robot_envs.sim import Box, Robot, World
 
 N_SAMPLES = 5
 
@@ -319,3 +319,74 @@ def test_wrench_sensor_bad_names(world):
         robot.enable_wrench_sensor("panda_hand_jont")
     with pytest.raises(ValueError, match="enable_wrench_sensor"):
         robot.wrench("panda_hand_joint")
+    model, zeros = RobotModel.from_urdf("panda"), np.zeros(7)
+    with pytest.raises(ValueError, match="fixed joints: .*panda_hand_joint"):
+        model.subtree_load(zeros, zeros, zeros, "panda_joint7")
+
+
+HAND_JOINT = "panda_hand_joint"
+HAND_LINKS = ["panda_hand", "panda_leftfinger", "panda_rightfinger"]
+
+
+@pytest.fixture
+def panda(world):
+    robot = Robot(world, robot_spec("panda").urdf_path)
+    robot.enable_wrench_sensor(HAND_JOINT)
+    return world, robot, RobotModel.from_urdf("panda", inertials=robot.inertials())
+
+
+def test_wrench_sensor_in_motion_is_the_newton_euler_load_of_this_steps_solve(panda):
+    """Accelerating the arm from rest (no contact), the wrench after a step is the hand's inertial and gravity
+    load f = m(a_c − g), μ = I_c ω̇ + ω × I_c ω + (c − o) × f at the accelerations that step integrated; after a
+    second step with another torque it is that step's, not the previous one's (measured: 5e-4 N, 1e-5 N·m)."""
+    world, robot, model = panda
+    rng = np.random.default_rng(11)
+    lim, zeros = robot.limits, np.zeros(robot.dof)
+    moved = 0.0
+    for _ in range(N_SAMPLES):
+        q = rng.uniform(lim.lower + 0.2, lim.upper - 0.2)
+        robot.set_state(q, zeros)
+        loads = []
+        for _ in range(2):
+            q_k, qd_k = robot.state()
+            tau = model.gravity(q_k) + rng.uniform(-0.05, 0.05, robot.dof) * lim.effort
+            robot.apply_torque(tau)
+            loads.append(model.subtree_load(q_k, qd_k, model.forward_dynamics(q_k, qd_k, tau), HAND_JOINT))
+            world.step()
+            force, moment = robot.wrench(HAND_JOINT)
+            np.testing.assert_allclose(force, loads[-1][0], rtol=0, atol=2e-3)
+            np.testing.assert_allclose(moment, loads[-1][1], rtol=0, atol=2e-4)
+        static_f, _ = model.subtree_load(q, zeros, zeros, HAND_JOINT)
+        moved = max(moved, np.abs(loads[-1][0] - static_f).max())
+        # the two steps' loads differ well beyond the tolerance: a one-step lag would fail
+        assert np.abs(loads[1][0] - loads[0][0]).max() > 0.05
+    assert moved > 0.5, f"the inertial part of the load is only {moved:.3g} N: the motion does not test it"
+
+
+def test_wrench_sensor_in_contact_is_the_load_plus_the_notes_gamma(panda):
+    """Pressing the hand down on a static box (joint PD towards a posture 5 mm below first contact, gravity
+    compensated), wrench − subtree_load is γ: the wrench the hand exerts on the box, from PyBullet's contact
+    normal and friction forces (measured: 0.015 N, 0.005 N·m); the box is pushed down, so f_z drops."""
+    world, robot, model = panda
+    q0, zeros = model.home.copy(), np.zeros(robot.dof)
+    robot.set_state(q0, zeros)
+    p_ee, _ = model.forward_kinematics(q0)
+    box = Box(world, (p_ee[0], p_ee[1], 0.0), (0.1, 0.1, 0.1))
+    box.move((p_ee[0], p_ee[1], box.clearance(robot) + 0.005))  # its top 5 mm above the fingertips
+    b = np.diag(model.inertia_matrix(q0))
+    kp, kd = 400.0 * b, 40.0 * b
+    for _ in range(3000):
+        q, qd = robot.state()
+        robot.apply_torque(model.gravity(q) + kp * (q0 - q) - kd * qd)
+        world.step()
+    q, qd = robot.state()
+    assert np.abs(qd).max() < 1e-3
+    force, moment = robot.wrench(HAND_JOINT)
+    origin, _ = robot.link_pose("panda_hand")
+    gamma_f, gamma_mu = box.contact_wrench(robot, origin, HAND_LINKS)
+    all_f, _ = box.contact_wrench(robot, origin)
+    np.testing.assert_allclose(gamma_f, all_f, atol=1e-12)  # only the hand touches the box
+    load_f, load_mu = model.subtree_load(q, qd, zeros, HAND_JOINT)
+    assert gamma_f[2] < -3.0, f"the hand does not press on the box: γ_f = {gamma_f}"
+    np.testing.assert_allclose(force - load_f, gamma_f, rtol=0, atol=0.03)
+    np.testing.assert_allclose(moment - load_mu, gamma_mu, rtol=0, atol=0.01)

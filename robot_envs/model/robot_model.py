@@ -175,6 +175,44 @@ class RobotModel:
         """q̈ = B(q)⁻¹ (τ − n(q, q̇)), by the articulated-body algorithm."""
         return pin.aba(self.pin_model, self.data, q, qd, tau).copy()
 
+    def subtree_load(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, joint: str) -> tuple[np.ndarray, np.ndarray]:
+        """(f, μ): the wrench the parent side must apply across the fixed joint `joint` (typically the wrist
+        flange) to move the rigid subtree beyond it with the arm at (q, q̇, q̈), without contact; world axes, μ
+        about the joint's child frame origin o. Newton–Euler: f = m(a_c − g), μ = I_c ω̇ + ω × I_c ω + (c − o) × f,
+        evaluated as the spatial f = Y(a − a_g) + v ×* Y v in the joint frame (Y the subtree's spatial inertia)."""
+        m, d = self.pin_model, self.data
+        fid, inertia = self._subtree_inertia(joint)
+        pin.forwardKinematics(m, d, q, qd, qdd)
+        pin.updateFramePlacements(m, d)
+        v = pin.getFrameVelocity(m, d, fid, pin.ReferenceFrame.LOCAL)
+        a = pin.getFrameAcceleration(m, d, fid, pin.ReferenceFrame.LOCAL)
+        rot = d.oMf[fid].rotation
+        a_free = pin.Motion(a.linear - rot.T @ m.gravity.linear, a.angular)
+        local = inertia * a_free + v.cross(inertia * v)
+        return rot @ local.linear, rot @ local.angular
+
+    def _subtree_inertia(self, joint: str) -> tuple[int, pin.Inertia]:
+        """(frame id, spatial inertia in that frame) of the links beyond the fixed joint `joint`; they must be
+        rigidly attached (no movable joint beyond it)."""
+        m = self.pin_model
+        if not m.existFrame(joint) or m.frames[m.getFrameId(joint)].type != pin.FrameType.FIXED_JOINT:
+            fixed = [f.name for f in m.frames if f.type == pin.FrameType.FIXED_JOINT]
+            raise ValueError(f"'{joint}' is not a fixed joint of the model; fixed joints: {', '.join(fixed)}")
+        fid = m.getFrameId(joint)
+        frame = m.frames[fid]
+        if any(m.parents[i] == frame.parentJoint for i in range(1, m.njoints)):
+            raise ValueError(f"movable joints follow '{joint}': its subtree is not one rigid body")
+        to_joint = frame.placement.inverse()
+        total = pin.Inertia.Zero()
+        for i, f in enumerate(m.frames):
+            k = i
+            while k != 0 and k != fid:
+                k = m.frames[k].parentFrame
+            if k == fid and f.type == pin.FrameType.FIXED_JOINT:
+                # A fixed-joint frame carries its child link's inertia, expressed in that frame.
+                total += (to_joint * f.placement).act(f.inertia)
+        return fid, total
+
     # -- linear parametrisation ------------------------------------------------------------------
     def regressor(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Y(q, q̇, q̈) (n × 10n) with τ = Y π."""

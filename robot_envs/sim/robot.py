@@ -161,11 +161,21 @@ class Robot:
 
     def wrench(self, joint: str) -> tuple[np.ndarray, np.ndarray]:
         """(f, μ): the force (N) and moment (N·m) the parent side applies to the child side across `joint`,
-        in world axes, the moment about the child link frame's origin. At rest it holds the child subtree
-        up: f = −m g.
+        in world axes, the moment about the child link frame's origin o.
+
+        Newton–Euler on the subtree beyond the joint (mass m, centre of mass c): f = m(a_c − g) + γ_f and
+        μ = I_c ω̇ + ω × I_c ω + (c − o) × m(a_c − g) + γ_μ, where γ = [γ_f; γ_μ] is the notes' γ, the wrench the
+        subtree exerts on the environment through contacts (moment about o). So at rest f = −m g (holding it
+        up), and pressing the hand down on a surface lowers f_z by the normal force. RobotModel.subtree_load
+        predicts the contact-free part; γ ≈ wrench − subtree_load.
+
+        Timing: read after a step, it is the reaction of that step's solve, at the state and torque the step
+        started from (q_k, q̇_k, τ_k), not of the previous step. PyBullet's joint feedback adds a velocity-
+        dependent error to the true reaction (quadratic in q̇; from rest and in slow motion it agrees with
+        Newton–Euler to 1e-3 N, at |q̇| ~ 1 rad/s it is off by ~0.03–0.2 N, at 3 rad/s by up to ~2 N).
 
         PyBullet reports the reaction in the child's inertial frame, moment about its centre of mass;
-        here f = R_c f_c and μ = R_c μ_c + (p_c − p_o) × f."""
+        here f = R_c f_c and μ = R_c μ_c + (p_c − p_o) × f (R_c, p_c of the pose after the step)."""
         index = self.joint_index.get(joint)
         if index not in self._sensors:
             raise ValueError(f"no wrench sensor on joint '{joint}'; call enable_wrench_sensor('{joint}') first")
