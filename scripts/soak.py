@@ -85,9 +85,11 @@ def soak_steps(env_key: str, steps: int, every: int, controller: str | None = No
                 t_last, s_last = time.perf_counter(), done
     finally:
         env.close()
-    half = [r for r in rows if r[0] >= rows[-1][0] / 2]
+    # With --trim, growth and slope are of the trimmed RSS (live memory, fragmentation returned).
+    live = [(s, r if t is None else t) for s, r, t in rows]
+    half = [r for r in live if r[0] >= live[-1][0] / 2]
     slope = float(np.polyfit([r[0] for r in half], [r[1] for r in half], 1)[0] * 1e5) if len(half) >= 2 else float("nan")
-    return {"rss": rows, "growth_mib": rows[-1][1] - rows[0][1], "slope_mib_per_1e5": slope, "episodes": episodes}
+    return {"rss": rows, "growth_mib": live[-1][1] - live[0][1], "slope_mib_per_1e5": slope, "episodes": episodes}
 
 
 def soak_cycles(env_key: str, cycles: int, every: int, controller: str | None = None, echo=print) -> dict:
