@@ -1,11 +1,16 @@
-"""Print the README's result tables (markdown) from runs/evaluate/results.json, runs/evaluate/cartesian/
-(results.json, episodes.csv) and runs/bench*/bench.json.
+"""The result tables of the env pages (docs/joint_tracking.md, docs/cartesian_tracking.md), printed from
+committed evaluate and bench outputs in docs/results/ (the layout of runs/: evaluate/results.json,
+evaluate/cartesian/results.json and episodes.csv, bench*/bench.json), so CI can regenerate them without
+re-running evaluate.
 
-Usage: robot-envs evaluate && for i in 1 2 3 4 5; do robot-envs bench --out runs/bench_$i;
-       robot-envs bench --env cartesian --out runs/bench_cartesian_$i; done &&
-       python scripts/readme_tables.py [--write README.md]
-With --write, the tables between the README's `<!-- name:begin/end -->` markers are replaced (results, bars,
-bench, cartesian-results, cartesian-bars, cartesian-bench).
+Usage (the maintainer steps are in docs/development.md):
+    robot-envs evaluate && for i in 1 2 3 4 5; do robot-envs bench --out runs/bench_$i;
+        robot-envs bench --env cartesian --no-peer --out runs/bench_cartesian_$i; done
+    python scripts/readme_tables.py --collect runs --write
+--collect RUNS copies those outputs from RUNS into docs/results/ (and the plots into docs/); --write replaces
+the tables between the pages' `<!-- name:begin/end -->` markers (results, bars, bench in the JointTracking
+page; cartesian-results, cartesian-bars, cartesian-bench in the Cartesian one); --from DIR reads another
+directory than docs/results/ (e.g. runs). Without --write the tables are printed.
 """
 
 from __future__ import annotations
@@ -15,7 +20,17 @@ import glob
 import json
 import math
 import os
+import shutil
 import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: Where the committed result data lives (relative to the repository root).
+RESULTS_DIR = os.path.join("docs", "results")
+#: The pages that hold the tables' markers.
+PAGES = (os.path.join("docs", "joint_tracking.md"), os.path.join("docs", "cartesian_tracking.md"))
+#: What --collect copies from a runs/ directory: the data the tables need, and the pages' plots.
+DATA = ("evaluate/results.json", "evaluate/cartesian/results.json", "evaluate/cartesian/episodes.csv")
+PLOTS = {"evaluate/error_vs_time.png": "docs/error_vs_time.png", "evaluate/cartesian/cartesian.png": "docs/cartesian.png"}
 
 
 def _fmt(x: float, digits: int = 3) -> str:
@@ -145,40 +160,116 @@ def cartesian_bars_table(rows, episodes, bench, robot="panda") -> str:
     return "\n".join(lines)
 
 
-def main() -> int:
-    rows = json.load(open("runs/evaluate/results.json"))["rows"]
+def tables(root: str) -> dict[str, str]:
+    """Every table the data under `root` allows, by marker name."""
+    def path(*parts):
+        return os.path.join(root, *parts)
+
+    benches = [(os.path.relpath(os.path.dirname(p), root), json.load(open(p))) for p in sorted(glob.glob(path("bench*", "bench.json")))]
     # Only runs of the configuration the bars are about (a bench of another robot or controller is not one).
-    runs = [(os.path.dirname(p), b) for p in sorted(glob.glob("runs/bench*/bench.json")) for b in [json.load(open(p))]
+    runs = [(name, b) for name, b in benches
             if b["config"]["robot"] == "panda" and b["config"]["controller"] == "computed_torque" and b["config"]["control_dt"] == 0.02
             and b["config"]["env_id"] == "robot_envs/JointTracking-v0"]
-    cart_runs = [(os.path.dirname(p), b) for p in sorted(glob.glob("runs/bench*/bench.json")) for b in [json.load(open(p))]
+    cart_runs = [(name, b) for name, b in benches
                  if b["config"]["env_id"] == "robot_envs/CartesianTracking-v0" and b["config"]["robot"] == "panda"]
     # The bars quote the worst run: the machines are noisy and a bar must hold in each.
     worst = max(runs, key=lambda r: r[1]["ratio_env_to_bare"])[1] if runs else None
     if worst and any(r[1].get("ratio_ours_to_panda_gym") for r in runs):
         worst = dict(worst, ratio_ours_to_panda_gym=min(r[1]["ratio_ours_to_panda_gym"] for r in runs if r[1].get("ratio_ours_to_panda_gym")))
-    tables = {"results": results_table(rows), "bars": bars_table(rows, worst)}
+    out = {}
+    if os.path.exists(path("evaluate", "results.json")):
+        rows = json.load(open(path("evaluate", "results.json")))["rows"]
+        out["results"] = results_table(rows)
+        out["bars"] = bars_table(rows, worst)
     if runs:
-        tables["bench"] = bench_table(runs)
-    if os.path.exists("runs/evaluate/cartesian/results.json"):
-        cart = json.load(open("runs/evaluate/cartesian/results.json"))["rows"]
-        tables["cartesian-results"] = cartesian_results_table(cart)
-        tables["cartesian-bars"] = cartesian_bars_table(cart, _episodes("runs/evaluate/cartesian/episodes.csv"), cart_runs)
+        out["bench"] = bench_table(runs)
+    if os.path.exists(path("evaluate", "cartesian", "results.json")):
+        cart = json.load(open(path("evaluate", "cartesian", "results.json")))["rows"]
+        out["cartesian-results"] = cartesian_results_table(cart)
+        out["cartesian-bars"] = cartesian_bars_table(cart, _episodes(path("evaluate", "cartesian", "episodes.csv")), cart_runs)
     if cart_runs:
-        tables["cartesian-bench"] = bench_table(cart_runs)
-    if len(sys.argv) == 3 and sys.argv[1] == "--write":
-        path = sys.argv[2]
-        text = open(path).read()
-        for name, table in tables.items():
-            begin, end = f"<!-- {name}:begin -->\n", f"<!-- {name}:end -->"
-            a, b = text.index(begin) + len(begin), text.index(end)
-            text = text[:a] + table + "\n" + text[b:]
-        open(path, "w").write(text)
-        print(f"wrote {', '.join(tables)} into {path}")
+        out["cartesian-bench"] = bench_table(cart_runs)
+    return out
+
+
+def fill_tables(pages: dict[str, str], tables_by_name: dict[str, str]) -> dict[str, str]:
+    """The pages (path -> text) with each table written between its markers, in whichever page holds them."""
+    pages = dict(pages)
+    for name, table in tables_by_name.items():
+        begin, end = f"<!-- {name}:begin -->\n", f"<!-- {name}:end -->"
+        holders = [p for p, text in pages.items() if begin in text]
+        if len(holders) != 1:
+            raise ValueError(f"table {name!r}: expected its {begin.strip()!r} marker in exactly one of {', '.join(pages)}, found {holders}")
+        text = pages[holders[0]]
+        a, b = text.index(begin) + len(begin), text.index(end)
+        pages[holders[0]] = text[:a] + table + "\n" + text[b:]
+    return pages
+
+
+def collect(runs: str, root: str = ROOT) -> list[str]:
+    """Copy the tables' data from a runs/ directory into docs/results/, and the plots into docs/."""
+    dest = os.path.join(root, RESULTS_DIR)
+    copied = []
+    for rel in DATA:
+        if os.path.exists(os.path.join(runs, rel)):
+            os.makedirs(os.path.dirname(os.path.join(dest, rel)), exist_ok=True)
+            shutil.copyfile(os.path.join(runs, rel), os.path.join(dest, rel))
+            copied.append(os.path.join(RESULTS_DIR, rel))
+    benches = sorted(glob.glob(os.path.join(runs, "bench*", "bench.json")))
+    if benches:
+        # The bench runs are one set, measured together: a new set replaces the old one whole.
+        for old in glob.glob(os.path.join(dest, "bench*")):
+            shutil.rmtree(old)
+        for p in benches:
+            rel = os.path.relpath(p, runs)
+            os.makedirs(os.path.dirname(os.path.join(dest, rel)), exist_ok=True)
+            shutil.copyfile(p, os.path.join(dest, rel))
+            copied.append(os.path.join(RESULTS_DIR, rel))
+    for rel, target in PLOTS.items():
+        if os.path.exists(os.path.join(runs, rel)):
+            shutil.copyfile(os.path.join(runs, rel), os.path.join(root, target))
+            copied.append(target)
+    if not copied:
+        raise FileNotFoundError(f"nothing to collect under {runs}: expected {', '.join(DATA)} or bench*/bench.json")
+    return copied
+
+
+def main(argv: list[str]) -> int:
+    args = list(argv)
+
+    def option(flag):
+        if flag not in args:
+            return None
+        i = args.index(flag)
+        if i + 1 >= len(args):
+            raise SystemExit(f"{flag} needs a directory")
+        value = args[i + 1]
+        del args[i:i + 2]
+        return value
+
+    runs, source = option("--collect"), option("--from")
+    write = "--write" in args
+    if write:
+        args.remove("--write")
+    if args:
+        raise SystemExit(f"unknown argument(s) {args}\n{__doc__}")
+    if runs:
+        for path in collect(runs):
+            print(f"copied {path}")
+    source = source or os.path.join(ROOT, RESULTS_DIR)
+    found = tables(source)
+    if not found:
+        raise SystemExit(f"no evaluate or bench outputs under {source}")
+    if write:
+        pages = {p: open(os.path.join(ROOT, p)).read() for p in PAGES}
+        for page, text in fill_tables(pages, found).items():
+            if text != pages[page]:
+                open(os.path.join(ROOT, page), "w").write(text)
+        print(f"wrote {', '.join(found)} into {', '.join(PAGES)}")
     else:
-        print("\n\n".join(f"## {name}\n{table}" for name, table in tables.items()))
+        print("\n\n".join(f"## {name}\n{table}" for name, table in found.items()))
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))

@@ -65,18 +65,6 @@ def test_gains_command_prints_every_controller(capsys):
         assert f"- {name}:" in out
 
 
-def test_readme_documents_every_env_kwarg_and_the_docstring_too():
-    from robot_envs.envs.joint_tracking import JointTrackingEnv
-
-    readme = open(os.path.join(ROOT, "README.md")).read()
-    doc = JointTrackingEnv.__doc__
-    for name in inspect.signature(JointTrackingEnv.__init__).parameters:
-        if name == "self":
-            continue
-        assert f"`{name}`" in readme, f"README's JointTracking kwarg table misses {name}"
-        assert re.search(rf"\b{name}\b", doc), f"JointTrackingEnv docstring misses {name}"
-
-
 def test_ci_runs_the_readme_test_command():
     script = open(os.path.join(ROOT, ".ci", "run")).read()
     extract = re.search(r"command_after\(\) \{ (.*); \}", script).group(1)

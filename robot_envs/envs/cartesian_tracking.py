@@ -44,9 +44,20 @@ class CartesianTrackingEnv(ArmEnv):
     x̄(t) = (p̄, R̄): a circle (default), a lemniscate, a line, or a smooth random closed curve, repeated for
     `cycles` laps. The task is 6-D and the arm has 7 joints: one degree of redundancy (the elbow's self-motion),
     which the classical baselines resolve in different ways (pseudo-inverse, weighted, damped, null-space
-    gradient, augmented Jacobian with the arm angle) or, in operational-space control, with a null-space term.
-    Physics at 1 kHz; the agent acts at 50 Hz; `controller=<name>` runs a baseline at every physics step and the
-    action is a residual in its command space, so a zero action reproduces the baseline exactly.
+    gradient, augmented Jacobian with the arm angle) or, in operational-space control, with a null-space term:
+    the point of this env (chapter 1 and §5.2 of the notes). Physics at 1 kHz; the agent acts at 50 Hz;
+    `controller=<name>` runs a baseline at every physics step and the action is a residual in its command
+    space, so a zero action reproduces the baseline (tested against a plain loop). The plant and its
+    uncertainty options are those of JointTracking-v0 (the two share `robot_envs/envs/base.py`).
+
+    ## Paths
+    `path=`: `circle` (default), `lemniscate` (Gerono, crossing at the centre), `line` (back and forth
+    through the centre), `random` (a periodic cubic spline through `via_points` random via-points in the ball
+    of radius r), of size `radius` r (m) in the plane `plane` (`path_kwargs`: `"yz"` vertical, facing the robot
+    — the default —, `"xy"`, `"xz"`), at `frequency` laps/s for `cycles` laps. Every path is closed and
+    periodic, so it repeats lap after lap and the posture's drift per lap is defined. The orientation is
+    constant, R̄ = R₀, or with `orientation_amplitude` A > 0 R̄ = exp(A sin φ [u]) R₀ about the world axis u =
+    `orientation_axis` (φ = 2π · frequency · t).
 
     ## Action Space
     `Box(-1, 1, (n,), float32)`, index i acts on joint i. Without a controller: τ_i = a_i · effort_limit_i.
@@ -66,6 +77,10 @@ class CartesianTrackingEnv(ArmEnv):
     | x̄̇ | 6 | desired twist [p̄̇; ω̄] | m/s, rad/s |
     | x̄̈ | 6 | desired [p̄̈; ω̄̇] | m/s², rad/s² |
     | x̃ | 6 | pose error [p̄ − p; e_O], e_O the axis-angle of R̄Rᵀ | m, rad |
+
+    Of a rotation's two quaternions the observation carries the one in the home orientation's hemisphere, so
+    it is continuous within 180° of home (a w ≥ 0 rule would flip all four components near the Panda's
+    hand-down home, where w ≈ 0).
 
     ## Rewards
     r = −position_error / position_scale − orientation_error / orientation_scale − action_weight · ‖a‖²/n
@@ -92,7 +107,7 @@ class CartesianTrackingEnv(ArmEnv):
     put the centre on the ray from the elbow's start through its position at t*, beyond it, at the distance at
     which the sphere penetrates the arm (PyBullet collision shapes, posed at q(t*)) by 1 cm. Times at which the
     arm would be within 5 mm of the sphere at t = 0 are skipped, and placements of the path for which no time
-    qualifies are redrawn (a RuntimeError after 20 draws, or when no draw is reachable). The plain clik_pinv therefore drives its elbow
+    qualifies (the elbow moves too little) are redrawn (a RuntimeError that says why after 20 draws, or when no draw is reachable). The plain clik_pinv therefore drives its elbow
     into the sphere; contacts are physical (the sphere pushes back) and reported in `info`.
 
     ## Episode End
@@ -105,27 +120,39 @@ class CartesianTrackingEnv(ArmEnv):
     min(q − q_m, q_M − q)/(q_M − q_m)), `collision` (a robot–obstacle contact in any physics step of the step),
     `obstacle_clearance` (m, signed distance arm–sphere at the end of the step; only with obstacle=True),
     `q` (rad), `qd` (rad/s), `torque`, `torque_variation`, `saturation`, `time`, `unstable` (as in JointTracking),
-    `path_reachable` (bool), `controller` (the controller's diagnostics, e.g. DLS damping, arm angle).
+    `path_reachable` (bool), `controller` (the controller's diagnostics, e.g. DLS damping, arm angle, σ_min of
+    the augmented Jacobian, velocity scaling).
 
     ## Arguments
     | kwarg | default | meaning |
     |---|---|---|
-    | robot | "panda" | "panda", "kuka_iiwa", "panda_pybullet_data", "ur5" (6 joints: no redundancy), or a URDF path |
-    | controller | None | clik_pinv, clik_weighted, clik_dls, clik_nullspace, clik_augmented, osc_pd_gravity, osc_inverse_dynamics; a class; or an object |
-    | controller_kwargs | None | gains and options of the controller (unknown keys raise) |
-    | path | "circle" | "circle", "lemniscate", "line", "random" |
-    | radius | 0.10 | m |
-    | frequency | 0.25 | laps per second |
-    | cycles | 3 | laps per episode |
-    | path_kwargs | None | more fields of `robot_envs.cartesian_paths.PathConfig` (plane, placement_spread, orientation_amplitude, orientation_axis, via_points) |
-    | obstacle, obstacle_radius | False, 0.05 | the sphere obstacle (m) |
-    | initial_arm_angle | None | ψ₀ (rad) of the start posture (7-joint arms); None: the inverse kinematics from home |
-    | physics_dt, control_dt | 0.001, 0.02 | s |
-    | residual_scale | 0.1 | fraction of the velocity limits (kinematic) or effort limits (torque) |
-    | payload_mass, model_mass_error, viscous_friction, coulomb_friction, torque_noise_std, encoder_noise_std, velocity_noise_std | 0 | as in JointTracking-v0 |
-    | position_scale, orientation_scale | 0.01, 0.1 | reward: the errors (m, rad) that cost 1 per step |
-    | action_weight, collision_penalty, unstable_penalty | 1e-3, 1.0, 100.0 | reward terms |
-    | render_mode | None | None, "rgb_array", "human" |
+    | `robot` | `"panda"` | `"panda"`, `"kuka_iiwa"`, `"panda_pybullet_data"`, `"ur5"` (6 joints: no redundancy; optional extra), or a path to a fixed-base serial-arm URDF with at least 6 joints |
+    | `controller` | `None` | a name (`clik_pinv`, `clik_weighted`, `clik_dls`, `clik_nullspace`, `clik_augmented` (7 joints), `osc_pd_gravity`, `osc_inverse_dynamics`), a class built as `Cls(model, dt, **gains)`, or an object with `reset()` and `__call__(state, reference, residual)`; its `command_space` (`"torque"`, the default, or `"joint_velocity"`) sets what the action means |
+    | `controller_kwargs` | `None` | the controller's gains and options, e.g. `{"objective": "obstacle"}` for `clik_nullspace` (unknown keys raise, naming the valid ones) |
+    | `path` | `"circle"` | `"circle"`, `"lemniscate"`, `"line"` or `"random"` (Paths) |
+    | `radius` | `0.10` | r (m): the circle's radius, the lemniscate's and line's half-width, the random via-points' ball; 0 holds a fixed pose |
+    | `frequency` | `0.25` | laps per second |
+    | `cycles` | `3` | laps per episode (the episode lasts `cycles` / `frequency` s) |
+    | `path_kwargs` | `None` | the other fields of `robot_envs.cartesian_paths.PathConfig`: `plane` (`"yz"`), `placement_spread` (0.05 m), `orientation_amplitude` (0 rad), `orientation_axis` ((1, 0, 0)), `via_points` (6) |
+    | `obstacle` | `False` | place the sphere obstacle by the rule above (Obstacle) |
+    | `obstacle_radius` | `0.05` | the sphere's radius (m) |
+    | `initial_arm_angle` | `None` | ψ₀ (rad) of the start posture, reached along the self-motion (7-joint arms); `None`: the inverse kinematics from home |
+    | `physics_dt` | `0.001` | physics step (s) |
+    | `control_dt` | `0.02` | agent step (s), a multiple of `physics_dt` |
+    | `residual_scale` | `0.1` | residual as a fraction of the velocity limits (kinematic controllers) or of the effort limits (torque) |
+    | `payload_mass` | `0.0` | kg, a solid sphere (r = 3 cm) at the end-effector frame, simulated but unknown to the controller's model |
+    | `model_mass_error` | `0.0` | relative error of the link masses in the controller's model |
+    | `viscous_friction` | `0.0` | F_v (N·m·s/rad), scalar or per joint, unknown to the model |
+    | `coulomb_friction` | `0.0` | F_c (N·m), scalar or per joint (a zero-velocity motor of bounded force), unknown to the model |
+    | `torque_noise_std` | `0.0` | std of Gaussian noise added to the applied torque (N·m) |
+    | `encoder_noise_std` | `0.0` | std of Gaussian noise on the measured q (rad) |
+    | `velocity_noise_std` | `0.0` | std of Gaussian noise on the measured q̇ (rad/s) |
+    | `position_scale` | `0.01` | reward: the position error (m) that costs 1 per step |
+    | `orientation_scale` | `0.1` | reward: the orientation error (rad) that costs 1 per step |
+    | `action_weight` | `1e-3` | reward: weight of ‖a‖²/n |
+    | `collision_penalty` | `1.0` | reward: the cost of a step with a robot–obstacle contact |
+    | `unstable_penalty` | `100.0` | the reward of a step that ends unstable is −`unstable_penalty` |
+    | `render_mode` | `None` | `None`, `"rgb_array"` (a 480×360 frame from `render()`), or `"human"` (PyBullet GUI; offered only where a display exists; one per process) |
 
     ## Version History
     v0: first version.

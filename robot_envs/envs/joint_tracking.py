@@ -20,7 +20,7 @@ class JointTrackingEnv(ArmEnv):
     A fixed-base arm (Franka Panda by default) follows a smooth random joint trajectory q̄(t) under torque
     control in PyBullet. The physics runs at 1 kHz; the agent acts at 50 Hz. With `controller=<name>` a
     classical controller of the notes runs at every physics step and the action is a residual torque added
-    to its output, so a zero action reproduces the baseline exactly.
+    to its output, so a zero action reproduces the baseline bit for bit (tested against a plain loop).
 
     ## Action Space
     `Box(-1, 1, (n,), float32)`, n = arm joints (7 for panda and kuka_iiwa). Index i acts on joint i (URDF
@@ -39,6 +39,9 @@ class JointTrackingEnv(ArmEnv):
     | 3     | q̄̇      | desired joint velocities                  | rad/s   |
     | 4     | q̄̈      | desired joint accelerations               | rad/s²  |
     | 5     | q̄ − q  | measured tracking error                   | rad     |
+
+    "Measured" carries the sensor noise where asked (`encoder_noise_std`, `velocity_noise_std`); the reward
+    and `info` use the true state.
 
     ## Rewards
     r = −error_weight · RMS(q̄ − q) / error_scale − action_weight · ‖a‖² / n, at the end of the step (true q;
@@ -59,9 +62,11 @@ class JointTrackingEnv(ArmEnv):
 
     ## Episode End
     Truncation after `episode_seconds`; truncation with `info["unstable"] = True` when the state becomes
-    non-finite or a joint speed exceeds 20× its URDF limit (a full-effort torque spins the
-    Panda's wrist past 10× its limit in one 20 ms step: physics, not divergence) (the observation then stays finite). Never
-    terminated.
+    non-finite or a joint speed exceeds 20× its URDF limit (the observation then stays finite). Never
+    terminated. A full-effort torque spins the Panda's light wrist past 10× its speed limit in one 20 ms step,
+    so raw-torque episodes under uniform random actions end unstable within a few steps: that is the physics
+    of a 12 N·m motor on a 0.007 kg·m² link, not a numerical divergence. A loop that only chatters at the
+    effort limits is bounded and not flagged; `info["saturation"]` shows it.
 
     ## Info
     `tracking_error` (q̄ − q, rad, true state, end of step), `torque` (applied clipped τ, N·m, last physics
@@ -72,26 +77,26 @@ class JointTrackingEnv(ArmEnv):
     ## Arguments
     | kwarg | default | meaning |
     |---|---|---|
-    | robot | "panda" | "panda", "panda_pybullet_data", "kuka_iiwa", "ur5" (optional extra), or a path to a fixed-base serial-arm URDF |
-    | controller | None | a name (pid, pi_cascade, feedforward, pd_gravity, computed_torque, robust, adaptive), a class, or an object |
-    | controller_kwargs | None | gains and options of the controller (unknown keys raise) |
-    | trajectory | "multisine" | "multisine" or "quintic" |
-    | trajectory_kwargs | None | fields of `robot_envs.trajectories.TrajectoryConfig` |
-    | episode_seconds | 10.0 | episode length (s) |
-    | physics_dt | 0.001 | physics step (s) |
-    | control_dt | 0.02 | agent step (s), a multiple of physics_dt |
-    | residual_scale | 0.1 | residual torque as a fraction of the effort limits |
-    | payload_mass | 0.0 | kg, a solid sphere (r = 3 cm) at the end-effector frame, unknown to the controller's model |
-    | model_mass_error | 0.0 | relative error of the link masses in the controller's model |
-    | viscous_friction | 0.0 | F_v per joint (N·m·s/rad), scalar or n-vector, unknown to the model |
-    | coulomb_friction | 0.0 | F_c per joint (N·m), scalar or n-vector, unknown to the model |
-    | torque_noise_std | 0.0 | std of Gaussian noise added to the applied torque (N·m) |
-    | encoder_noise_std | 0.0 | std of Gaussian noise on measured q (rad) |
-    | velocity_noise_std | 0.0 | std of Gaussian noise on measured q̇ (rad/s) |
-    | error_weight, error_scale | 1.0, 0.01 | reward: weight of the RMS tracking error, and the error (rad) that costs `error_weight` |
-    | action_weight | 1e-3 | reward: weight of ‖a‖²/n |
-    | unstable_penalty | 100.0 | reward of a step that ends unstable is −unstable_penalty |
-    | render_mode | None | None, "rgb_array", or "human" (PyBullet GUI; needs a display; one per process) |
+    | `robot` | `"panda"` | `"panda"`, `"panda_pybullet_data"`, `"kuka_iiwa"`, `"ur5"` (optional extra), or a path to a fixed-base serial-arm URDF |
+    | `controller` | `None` | a name (`pid`, `pi_cascade`, `feedforward`, `pd_gravity`, `computed_torque`, `robust`, `adaptive`), a class built as `Cls(model, dt, **gains)`, or an object with `reset()` and `__call__(state, reference, residual)` |
+    | `controller_kwargs` | `None` | the controller's gains and options (unknown keys raise, naming the valid ones) |
+    | `trajectory` | `"multisine"` | `"multisine"` or `"quintic"` |
+    | `trajectory_kwargs` | `None` | fields of `robot_envs.trajectories.TrajectoryConfig` (amplitude, frequencies, margin, …) |
+    | `episode_seconds` | `10.0` | episode length (s) |
+    | `physics_dt` | `0.001` | physics step (s) |
+    | `control_dt` | `0.02` | agent step (s), a multiple of `physics_dt` |
+    | `residual_scale` | `0.1` | residual torque as a fraction of the effort limits |
+    | `payload_mass` | `0.0` | kg, a solid sphere (r = 3 cm) at the end-effector frame, simulated but unknown to the controller's model |
+    | `model_mass_error` | `0.0` | relative error of the link masses in the controller's model |
+    | `viscous_friction` | `0.0` | F_v (N·m·s/rad), scalar or per joint, unknown to the model |
+    | `coulomb_friction` | `0.0` | F_c (N·m), scalar or per joint (a zero-velocity motor of bounded force), unknown to the model |
+    | `torque_noise_std` | `0.0` | std of Gaussian noise added to the applied torque (N·m) |
+    | `encoder_noise_std` | `0.0` | std of Gaussian noise on the measured q (rad) |
+    | `velocity_noise_std` | `0.0` | std of Gaussian noise on the measured q̇ (rad/s) |
+    | `error_weight`, `error_scale` | `1.0`, `0.01` | reward: weight of the RMS tracking error, and the error (rad) that costs `error_weight` per step |
+    | `action_weight` | `1e-3` | reward: weight of ‖a‖²/n |
+    | `unstable_penalty` | `100.0` | the reward of a step that ends unstable is −`unstable_penalty` |
+    | `render_mode` | `None` | `None`, `"rgb_array"` (a 480×360 frame from `render()`), or `"human"` (PyBullet GUI; offered only where a display exists; one per process) |
 
     ## Version History
     v0: first version.

@@ -1,0 +1,190 @@
+"""The documentation: a short README that navigates, pages whose generated parts are not stale, links that
+resolve, examples that run, and every env argument documented with its true default."""
+
+from __future__ import annotations
+
+import ast
+import glob
+import importlib
+import inspect
+import json
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
+
+import make_docs  # noqa: E402
+import readme_tables  # noqa: E402
+
+README = os.path.join(ROOT, "README.md")
+DOCS = sorted(glob.glob(os.path.join(ROOT, "docs", "*.md")))
+
+
+def read(path: str) -> str:
+    return open(path, encoding="utf-8").read()
+
+
+def anchors(text: str) -> set[str]:
+    """GitHub's heading anchors of a markdown text (fenced code skipped; repeats get -1, -2, …)."""
+    text = re.sub(r"^```.*?^```", "", text, flags=re.M | re.S)
+    seen: dict[str, int] = {}
+    out = set()
+    for heading in re.findall(r"^#{1,6} (.+?)\s*$", text, flags=re.M):
+        base = make_docs.slug(heading)
+        k = seen.get(base, 0)
+        out.add(base if k == 0 else f"{base}-{k}")
+        seen[base] = k + 1
+    return out
+
+
+def links(text: str) -> list[str]:
+    text = re.sub(r"^```.*?^```", "", text, flags=re.M | re.S)
+    text = re.sub(r"`[^`\n]*`", "", text)
+    return re.findall(r"\]\(([^)\s]+)\)", text)
+
+
+def regions(text: str, name: str) -> str:
+    begin, end = f"<!-- {name}:begin -->\n", f"<!-- {name}:end -->"
+    assert text.count(begin) == 1 and text.count(end) == 1, f"markers of {name!r}"
+    return text[text.index(begin) + len(begin):text.index(end)]
+
+
+def test_readme_is_short_and_its_table_of_contents_resolves():
+    text = read(README)
+    assert len(text.encode("utf-8")) <= 15_000, f"README.md is {len(text.encode())} bytes; move detail to docs/"
+    toc = re.search(r"^## Contents\n(.*?)^## ", text, flags=re.M | re.S)
+    assert toc, "README.md has no '## Contents' section"
+    targets = [link[1:] for link in links(toc.group(1)) if link.startswith("#")]
+    headings = anchors(text)
+    assert targets and set(targets) <= headings, f"TOC links without a heading: {set(targets) - headings}"
+    sections = {make_docs.slug(h) for h in re.findall(r"^## (.+)$", text, flags=re.M)} - {"contents"}
+    assert sections <= set(targets), f"sections missing from the TOC: {sections - set(targets)}"
+
+
+@pytest.mark.parametrize("path", [README] + DOCS, ids=lambda p: os.path.relpath(p, ROOT))
+def test_relative_links_point_at_files_and_headings_that_exist(path):
+    for link in links(read(path)):
+        if re.match(r"[a-z]+:", link):
+            continue
+        file, _, anchor = link.partition("#")
+        target = os.path.normpath(os.path.join(os.path.dirname(path), file)) if file else path
+        assert os.path.exists(target), f"{link}: no file {os.path.relpath(target, ROOT)}"
+        if anchor:
+            assert anchor in anchors(read(target)), f"{link}: no heading #{anchor} in {os.path.relpath(target, ROOT)}"
+
+
+def test_images_exist():
+    for path in [README] + DOCS:
+        for image in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", read(path)):
+            assert os.path.exists(os.path.join(os.path.dirname(path), image)), f"{path}: missing image {image}"
+
+
+def test_quick_start_commands_follow_their_markers():
+    text = read(README)
+    for marker, tail in (("evaluate", "robot-envs evaluate"), ("test", "python -m pytest")):
+        after = text.split(f"<!-- quickstart:{marker} -->\n", 1)[1]
+        command = after.split("\n")[1]
+        assert after.startswith("```\n") and command.startswith("python3 -m venv .venv && .venv/bin/pip install torch==2.13.0")
+        assert command.endswith(tail), command
+
+
+@pytest.mark.parametrize("page", list(make_docs.PAGES))
+def test_docstring_part_of_each_env_page_is_what_the_generator_makes(page):
+    text = read(os.path.join(ROOT, page))
+    expected = make_docs.docstring_markdown(make_docs.PAGES[page])
+    assert regions(text, "docstring") == expected, f"{page} is stale: run python scripts/make_docs.py"
+
+
+def test_result_tables_are_what_readme_tables_makes_from_docs_results():
+    results = os.path.join(ROOT, readme_tables.RESULTS_DIR)
+    if not os.path.isdir(results):
+        pytest.skip("no docs/results/ yet: the tables are the last hand-copied ones (docs/development.md)")
+    tables = readme_tables.tables(results)
+    assert tables, "docs/results/ holds none of the outputs the tables are made from"
+    pages = {p: read(os.path.join(ROOT, p)) for p in readme_tables.PAGES}
+    for name, table in tables.items():
+        holder = [p for p, text in pages.items() if f"<!-- {name}:begin -->" in text]
+        assert len(holder) == 1, f"table {name!r} has no marker in {readme_tables.PAGES}"
+        assert regions(pages[holder[0]], name) == table + "\n", \
+            f"{holder[0]}: table {name!r} differs from docs/results/; run python scripts/readme_tables.py --write"
+
+
+def test_fill_tables_writes_each_table_into_the_page_with_its_markers_and_rejects_a_missing_one():
+    pages = {"a.md": "x\n<!-- bench:begin -->\nold\n<!-- bench:end -->\ny", "b.md": "<!-- results:begin -->\n<!-- results:end -->"}
+    out = readme_tables.fill_tables(pages, {"bench": "| new |", "results": "| r |"})
+    assert out == {"a.md": "x\n<!-- bench:begin -->\n| new |\n<!-- bench:end -->\ny", "b.md": "<!-- results:begin -->\n| r |\n<!-- results:end -->"}
+    with pytest.raises(ValueError, match="cartesian-bars"):
+        readme_tables.fill_tables(pages, {"cartesian-bars": "| b |"})
+
+
+def test_collect_copies_the_outputs_the_tables_need_and_replaces_the_bench_set(tmp_path):
+    runs, root = tmp_path / "runs", tmp_path / "repo"
+    for rel in readme_tables.DATA + ("bench_1/bench.json", "evaluate/error_vs_time.png", "evaluate/results.csv"):
+        (runs / rel).parent.mkdir(parents=True, exist_ok=True)
+        (runs / rel).write_text(rel)
+    (root / "docs" / "results" / "bench_9").mkdir(parents=True)
+    copied = readme_tables.collect(str(runs), str(root))
+    assert sorted(copied) == sorted([os.path.join("docs", "results", r) for r in readme_tables.DATA + ("bench_1/bench.json",)]
+                                    + ["docs/error_vs_time.png"])
+    assert (root / "docs" / "results" / "evaluate" / "cartesian" / "episodes.csv").read_text() == "evaluate/cartesian/episodes.csv"
+    assert not (root / "docs" / "results" / "bench_9").exists() and not (root / "docs" / "results" / "evaluate" / "results.csv").exists()
+    with pytest.raises(FileNotFoundError, match="nothing to collect"):
+        readme_tables.collect(str(tmp_path / "empty"), str(root))
+
+
+def _arguments_table(doc: str) -> dict[str, str]:
+    """kwarg -> default text, from the docstring's '## Arguments' table (a row may name several kwargs)."""
+    section = re.search(r"^## Arguments\n(.*?)(?=^## |\Z)", doc, flags=re.M | re.S).group(1)
+    out = {}
+    for row in re.findall(r"^\|(.+)\|\s*$", section, flags=re.M)[2:]:
+        names, default = [c.strip() for c in row.split("|")[:2]]
+        names = [n.strip().strip("`") for n in names.split(",")]
+        defaults = [d.strip().strip("`") for d in default.split(",")] if len(names) > 1 else [default.strip("`")]
+        assert len(defaults) == len(names), f"row {row!r}: one default per kwarg"
+        out.update(zip(names, defaults))
+    return out
+
+
+@pytest.mark.parametrize("entry_point", list(make_docs.PAGES.values()), ids=lambda e: e.rpartition(":")[2])
+def test_every_env_kwarg_is_in_its_arguments_table_with_the_signatures_default(entry_point):
+    module, _, name = entry_point.partition(":")
+    cls = getattr(importlib.import_module(module), name)
+    table = _arguments_table(inspect.cleandoc(cls.__doc__))
+    params = {p.name: p.default for p in inspect.signature(cls.__init__).parameters.values() if p.name != "self"}
+    assert set(table) == set(params), f"missing: {set(params) - set(table)}; not kwargs: {set(table) - set(params)}"
+    for kwarg, default in params.items():
+        assert ast.literal_eval(table[kwarg]) == default, f"{name}({kwarg}=...): table says {table[kwarg]}, signature {default!r}"
+
+
+def test_the_examples_in_the_readme_and_docs_run():
+    blocks = [(os.path.relpath(p, ROOT), b) for p in [README] + DOCS for b in re.findall(r"^```python\n(.*?)^```", read(p), flags=re.M | re.S)]
+    assert len(blocks) >= 4
+    code = ("import json, sys, traceback\nfailed = []\n"
+            f"for where, block in json.loads({json.dumps(json.dumps(blocks))}):\n"
+            "    try:\n        exec(compile(block, where, 'exec'), {'__name__': '__example__'})\n"
+            "    except Exception:\n        failed.append(where + ':\\n' + traceback.format_exc())\n"
+            "sys.exit('\\n'.join(failed) or None)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+
+
+def test_gymnasium_conventions_the_readme_states():
+    code = (
+        "import gymnasium\n"
+        "try:\n    gymnasium.make('robot_envs/JointTracking-v0')\n    raise SystemExit('made without import')\n"
+        "except gymnasium.error.NamespaceNotFound as e:\n    assert 'Namespace robot_envs not found' in str(e), e\n"
+        "env = gymnasium.make('robot_envs:robot_envs/JointTracking-v0')\n"
+        "import robot_envs\n"
+        "gymnasium.register_envs(robot_envs)\n"
+        "assert gymnasium.make('robot_envs/CartesianTracking-v0').spec.id == 'robot_envs/CartesianTracking-v0'\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    text = read(README)
+    assert "NamespaceNotFound" in text and 'gymnasium.make("robot_envs:robot_envs/JointTracking-v0")' in text
+    assert "gymnasium.register_envs(robot_envs)" in text
