@@ -4,9 +4,29 @@ Every controller here integrates a joint reference q_r from its q̇_r = (general
 (+ null-space terms), the task error x̃ = [p̄ − p; e_O] taken on the *measured* pose (e_O the axis-angle of
 R̄Rᵀ, with the geometric Jacobian J, world-aligned), and an inner computed-torque loop tracks q_r:
 τ = B(q)(q̈_r + K_D(q̇_r − q̇) + K_P(q_r − q)) + n(q, q̇), q̈_r the backward difference of q̇_r, q_r kept
-inside the joint limits. Their command
-space is the joint velocity: a residual is added to q̇_r (rad/s). Inner gains K_P = ω_n², K_D = 2ζω_n from
-the robot's spec (baselines.gains); the CLIK gain K defaults to `clik_gain_factor` × ω_n.
+inside the joint limits and within ±tracking_gap_bound (0.05 rad) of q. Their command space is the joint
+velocity: a residual is added to q̇_r (rad/s). Inner gains K_P = ω_n², K_D = 2ζω_n from the robot's spec
+(baselines.gains); the CLIK gain K defaults to `clik_gain_factor` × ω_n.
+
+Why the measured pose, and why the bound. Taken on the measured pose, x̃ closes the task loop around the
+real arm: q_r integrates x̃, an integral action that removes the inner loop's model–plant mismatch (about
+1e-4 rad, periodic, on the Panda's default circle), so the circle is tracked to 2.1e-6 m RMS. The notes'
+classic CLIK (Fig. 1.1; `task_feedback="reference"`: x̃, J, the null-space gradient and the arm angle all on
+q_r's own kinematics, the kinematic inversion closed on its own integrator) leaves that mismatch in the task:
+3.9e-5 m on the same circle, seed 0 — but its q̇_r never sees the encoder, so under 1e-4 rad encoder noise
+its torque variation is 4.4 N·m per env step against 1700 (the K x̃ part's backward difference amplifies
+the noise by K/dt). The integral action winds up where the arm cannot follow: blocked by the obstacle
+sphere (obstacle=True, cycles 2, seed 0), the unbounded q_r ran 1.36 rad ahead of q (clik_dls; clik_pinv
+1.34), the torque at the effort limits and the joints at 2.8× (1.15×) their speed limits when the arm slid
+off. The classic CLIK does not wind up, but its reference goes through the sphere: 0.33 rad of gap there.
+Hence the anti-windup: the next q_r is held within ±0.05 rad of q (per joint, like the joint-limit clamp),
+and a held joint's reference is a position only — no velocity or acceleration feed-forward (back-calculating
+q̇_r as the held reference's velocity feeds the measured q̇, and its difference q̈, back: it cancels the
+damping and the arm diverged, 20× its speed limits within 2.4 s; holding the position but keeping q̇_r left
+the joints at 1.02–1.09× their limits). Held, the gap stays ≤ 0.051 rad and the joints ≤ 0.77× their limits
+in that case on seeds 0–3 and 100–102; with 0.02 rad clik_pinv reached 1.48×. Free of contact and of the
+joint limits the bound never acts (the gap stays ≤ 0.04 rad, the start of the obstacle objective's
+self-motion included): the free-space and noisy results are unchanged, bit for bit.
 """
 
 from __future__ import annotations
@@ -24,6 +44,7 @@ from robot_envs.control import CartesianReference, JointState, per_joint
 from robot_envs.model.kinematics import joint_limit_objective, manipulability
 
 Vector = Optional[Sequence[float]]
+TASK_FEEDBACK = ("measured", "reference")
 
 
 @dataclass(frozen=True)
@@ -34,7 +55,10 @@ class CLIKGains:
     difference of the whole q̇_r (True: q_r is tracked exactly), or of its feed-forward part G(q)x̄̇ only
     (False: the K x̃ part carries the encoder noise, which its difference amplifies by K/dt — with 1e-4 rad
     of encoder noise the Panda's torque variation is ~70× lower — at the price of a lag where K x̃ changes
-    fast, e.g. during large corrections)."""
+    fast, e.g. during large corrections); tracking_gap_bound (rad): anti-windup, q_r is held within this of q
+    per joint (see the module docstring; `info["controller"]["tracking_gap"]` is ‖q_r − q‖∞ and
+    `reference_held` whether a joint is held); task_feedback: "measured" (x̃ on the measured pose, default) or
+    "reference" (the notes' classic CLIK: x̃, J and the redundancy terms on q_r's own kinematics)."""
 
     omega_n: Optional[float] = None
     zeta: Optional[float] = None
@@ -43,6 +67,8 @@ class CLIKGains:
     limit_velocity: bool = False
     velocity_fraction: float = 1.0
     differentiate_feedback: bool = True
+    tracking_gap_bound: float = 0.05
+    task_feedback: str = "measured"
 
 
 class _CLIK(BaseController):
@@ -68,6 +94,12 @@ class _CLIK(BaseController):
         if not 0 < self.gains.velocity_fraction <= 1:
             raise ValueError(f"velocity_fraction must be in (0, 1], got {self.gains.velocity_fraction}")
         self.velocity_bound = self.gains.velocity_fraction * self._vmax
+        self.gap_bound = float(self.gains.tracking_gap_bound)
+        if not self.gap_bound > 0:
+            raise ValueError(f"tracking_gap_bound must be > 0 rad, got {self.gains.tracking_gap_bound}")
+        if self.gains.task_feedback not in TASK_FEEDBACK:
+            raise ValueError(f"unknown task_feedback '{self.gains.task_feedback}'; choose one of: {', '.join(TASK_FEEDBACK)}")
+        self.measured_feedback = self.gains.task_feedback == "measured"
 
     def reset(self) -> None:
         super().reset()
@@ -84,14 +116,16 @@ class _CLIK(BaseController):
         q, qd = state.q, state.qd
         if self.q_r is None:
             self.q_r = q.copy()
-        p, R, J = self.model.ee_kinematics(q)
+        q_r = self.q_r
+        q_task = q if self.measured_feedback else q_r
+        p, R, J = self.model.ee_kinematics(q_task)
         task = np.empty((6, 2))
         task[:3, 0] = reference.p - p
         task[3:, 0] = pin.log3(reference.R @ R.T)
         task[:, 0] *= self.k
         task[:, 0] += reference.v
         task[:, 1] = reference.v
-        both = self.joint_velocity(q, J, task)
+        both = self.joint_velocity(q_task, J, task)
         qd_r, qd_ff = both[:, 0], both[:, 1]
         if residual is not None:
             qd_r = qd_r + residual
@@ -99,15 +133,25 @@ class _CLIK(BaseController):
             ratio = float(np.max(np.abs(qd_r) / self.velocity_bound))
             self.diagnostics["velocity_scale"] = scale = 1.0 / ratio if ratio > 1 else 1.0
             qd_r, qd_ff = qd_r * scale, qd_ff * scale
+        # Anti-windup: the next q_r stays within ±tracking_gap_bound of q and inside the joint range (past a
+        # limit K_P(q_r − q) would wind up against PyBullet's limit constraint). A held joint's reference is a
+        # position only, with no velocity or acceleration feed-forward: the velocity of the held reference is
+        # the measured q̇, and feeding it back would cancel the damping and close an algebraic loop on q̈.
+        gap = self.gap_bound
+        q_next = q_r + self.dt * qd_r
+        held = np.minimum(np.maximum(q_next, np.maximum(q - gap, self._lower)), np.minimum(q + gap, self._upper))
+        bound = held != q_next
+        self.diagnostics["tracking_gap"] = float(np.max(np.abs(q_r - q)))
+        self.diagnostics["reference_held"] = active = bool(bound.any())
         if self.gains.differentiate_feedback:
             qd_ff = qd_r
         qdd_r = np.zeros(self.n) if self.qd_ff is None else (qd_ff - self.qd_ff) / self.dt
-        y = qdd_r + self.kd_joint * (qd_r - qd) + self.kp_joint * (self.q_r - q)
+        if active:
+            qd_r, qdd_r = np.where(bound, 0.0, qd_r), np.where(bound, 0.0, qdd_r)
+        y = qdd_r + self.kd_joint * (qd_r - qd) + self.kp_joint * (q_r - q)
         tau = pin.rnea(self._model, self._data, q, qd, y)
         self.qd_r, self.qd_ff = qd_r, qd_ff
-        # The reference never leaves the joint range: integrated past a limit, q_r would wind K_P(q_r − q) up
-        # against PyBullet's limit constraint (the arm then leaves the limit violently).
-        self.q_r = np.minimum(np.maximum(self.q_r + self.dt * qd_r, self._lower), self._upper)
+        self.q_r = held
         return tau
 
 

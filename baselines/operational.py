@@ -37,7 +37,10 @@ class OSCGains:
     """omega_n (rad/s), zeta: spec (default: the robot's); kp_position (N/m), kp_orientation (N·m/rad),
     kd_position (N·s/m), kd_orientation (N·m·s/rad): explicit overrides of the spec's K_P = ω_n² λ,
     K_D = 2ζω_n λ, λ the mean translational / rotational diagonal of Λ(q₀); null_damping k_N (1/s): the
-    null-space joint damping τ_N = −k_N (B − JᵀΛJ) q̇ (default 2ζω_n)."""
+    null-space joint damping τ_N = −k_N (B − JᵀΛJ) q̇ (default 2ζω_n); damping: "error" (K_D(x̄̇ − Jq̇), the
+    damping of the velocity error, as the joint-space pd_gravity's K_D q̃̇; default) or "velocity" (−K_D J q̇,
+    the notes' regulator, which also damps the desired motion: a lag of about K_D x̄̇/K_P = 2ζ‖x̄̇‖/ω_n on a
+    moving pose). The two agree at a fixed pose (x̄̇ = 0), where the Lyapunov argument holds."""
 
     omega_n: Optional[float] = None
     zeta: Optional[float] = None
@@ -46,6 +49,10 @@ class OSCGains:
     kd_position: Optional[float] = None
     kd_orientation: Optional[float] = None
     null_damping: Optional[float] = None
+    damping: str = "error"
+
+
+DAMPING = ("error", "velocity")
 
 
 def _pose_error(model, q, reference):
@@ -54,9 +61,9 @@ def _pose_error(model, q, reference):
 
 
 class OSCPDGravity(BaseController):
-    """τ = g(q) + Jᵀ(K_P x̃ − K_D J q̇) − k_N (B − JᵀΛJ) q̇ (the last term: null-space joint damping, zero
-    on a 6-joint arm, dissipative and invisible to the task: J̄ᵀτ_N = 0 with J̄ the dynamically consistent
-    inverse)."""
+    """τ = g(q) + Jᵀ(K_P x̃ + K_D(x̄̇ − J q̇)) − k_N (B − JᵀΛJ) q̇ (damping="velocity": the notes' −K_D J q̇ in
+    place of K_D(x̄̇ − J q̇); the last term: null-space joint damping, zero on a 6-joint arm, dissipative and
+    invisible to the task: J̄ᵀτ_N = 0 with J̄ the dynamically consistent inverse)."""
 
     Gains = OSCGains
 
@@ -75,11 +82,15 @@ class OSCPDGravity(BaseController):
         self.null_damping = pick(g.null_damping, 2 * z * w)
         if not self.null_damping >= 0:
             raise ValueError(f"null_damping must be >= 0, got {self.null_damping}")
+        if g.damping not in DAMPING:
+            raise ValueError(f"unknown damping '{g.damping}'; choose one of: {', '.join(DAMPING)}")
+        self.damp_error = g.damping == "error"
 
     def __call__(self, state: JointState, reference: CartesianReference, residual: np.ndarray | None = None) -> np.ndarray:
         q, qd = state.q, state.qd
         error, J = _pose_error(self.model, q, reference)
-        tau = self.model.gravity(q) + J.T @ (self.kp * error - self.kd * (J @ qd))
+        velocity_error = reference.v - J @ qd if self.damp_error else -(J @ qd)
+        tau = self.model.gravity(q) + J.T @ (self.kp * error + self.kd * velocity_error)
         if self.null_damping and self.n > 6:
             B = self.model.inertia_matrix(q)
             lam = task_inertia(J, B)

@@ -231,6 +231,76 @@ def test_augmented_holds_the_arm_angle_and_damps_at_algorithmic_singularities(mo
     assert np.isfinite(huge.qd_r).all()
 
 
+def test_clik_anti_windup_holds_the_reference_near_q_with_no_feed_forward_on_the_held_joint(model):
+    """One call against the law by hand: joint 2's reference 0.2 rad ahead of q is held at q + 0.05 with
+    q̇_r = q̈_r = 0 there; the free joints keep q̇_r = J†(x̄̇ + K x̃) and q_r + dt q̇_r."""
+    rng = np.random.default_rng(11)
+    q, qd = random_q(model, rng, 0.2), rng.normal(scale=0.1, size=model.nq)
+    xd = np.array([0.05, -0.02, 0.03, 0.1, -0.05, 0.02])
+    ctrl = CLIKPseudoInverse(model, 1e-3)
+    ctrl.q_r = q.copy()
+    ctrl.q_r[2] += 0.2
+    q_r = ctrl.q_r.copy()
+    tau = ctrl(JointState(q, qd, 0.0), _reference(model, q, xd))
+    J = model.jacobian(q)
+    qd_r = J.T @ np.linalg.solve(J @ J.T, xd)  # x̃ = 0 on the measured pose
+    expected_next = q_r + 1e-3 * qd_r
+    expected_next[2] = q[2] + 0.05
+    np.testing.assert_allclose(ctrl.q_r, expected_next, atol=1e-12)
+    qd_ref = qd_r.copy()
+    qd_ref[2] = 0.0
+    kp, kd = ctrl.spec.omega_n**2, 2 * ctrl.spec.zeta * ctrl.spec.omega_n
+    y = kd * (qd_ref - qd) + kp * (q_r - q)  # q̈_r = 0: the first call has no previous q̇_r, the held joint none at all
+    np.testing.assert_allclose(tau, model.inverse_dynamics(q, qd, y), atol=1e-9)
+    assert ctrl.diagnostics["tracking_gap"] == pytest.approx(0.2) and ctrl.diagnostics["reference_held"] is True
+
+
+def test_clik_classic_reference_feedback_ignores_the_measured_pose(model):
+    """task_feedback="reference": x̃ and J on q_r, so q̇_r does not depend on the measured q (encoder noise
+    does not enter it); the default measured feedback corrects toward the measured pose."""
+    rng = np.random.default_rng(12)
+    q = random_q(model, rng, 0.2)
+    ref = _reference(model, q, np.zeros(6))
+    out = {}
+    for feedback in ("reference", "measured"):
+        ctrl = CLIKPseudoInverse(model, 1e-3, task_feedback=feedback)
+        ctrl(JointState(q, np.zeros(model.nq), 0.0), ref)
+        ctrl(JointState(q + 1e-3, np.zeros(model.nq), 1e-3), ref)
+        out[feedback] = ctrl.qd_r
+    np.testing.assert_allclose(out["reference"], 0, atol=1e-12)
+    J = model.jacobian(q + 1e-3)
+    np.testing.assert_allclose(J @ out["measured"], ctrl.k * (-J @ np.full(model.nq, 1e-3)), atol=5e-4)  # to first order in 1e-3
+
+
+@pytest.mark.parametrize("damping", ["error", "velocity"])
+def test_osc_pd_gravity_damping_laws_by_hand(model, damping):
+    """τ = g + Jᵀ(K_P x̃ + K_D(x̄̇ − Jq̇)) − k_N(B − JᵀΛJ)q̇ ("error") or with −K_D J q̇ ("velocity"), from
+    Pinocchio's quantities directly (gravity by RNEA at rest, J by computeFrameJacobian)."""
+    rng = np.random.default_rng(13)
+    q, qd = random_q(model, rng, 0.3), rng.normal(size=model.nq)
+    p_ref, R_ref = model.forward_kinematics(random_q(model, rng, 0.3))
+    v_ref = rng.normal(size=6)
+    ctrl = OSCPDGravity(model, 1e-3, damping=damping)
+    tau = ctrl(JointState(q, qd, 0.0), CartesianReference(p_ref, R_ref, v_ref, np.zeros(6)))
+    m, d = model.pin_model, model.pin_model.createData()
+    g = pin.rnea(m, d, q, np.zeros(model.nq), np.zeros(model.nq))
+    pin.framesForwardKinematics(m, d, q)
+    frame = m.getFrameId(model.ee_frame)
+    J = pin.computeFrameJacobian(m, d, q, frame, pin.LOCAL_WORLD_ALIGNED)
+    placement = d.oMf[frame]
+    error = np.r_[p_ref - placement.translation, pin.log3(R_ref @ placement.rotation.T)]
+    B = pin.crba(m, d, q)
+    B = np.triu(B) + np.triu(B, 1).T
+    lam = np.linalg.inv(J @ np.linalg.solve(B, J.T))
+    damped = (v_ref - J @ qd) if damping == "error" else -(J @ qd)
+    expected = g + J.T @ (ctrl.kp * error + ctrl.kd * damped) - ctrl.null_damping * (B @ qd - J.T @ lam @ J @ qd)
+    np.testing.assert_allclose(tau, expected, rtol=1e-9, atol=1e-9)
+    # Gains from the spec and Λ(home), by hand: K_P = ω_n² λ_p, K_D = 2ζω_n λ_p on the position block.
+    J0 = model.jacobian(model.home)
+    lam_p = np.diag(np.linalg.inv(J0 @ np.linalg.solve(model.inertia_matrix(model.home), J0.T)))[:3].mean()
+    assert ctrl.kp[0] == pytest.approx(ctrl.spec.omega_n**2 * lam_p) and ctrl.kd[0] == pytest.approx(2 * ctrl.spec.zeta * ctrl.spec.omega_n * lam_p)
+
+
 def test_osc_null_space_damping_is_dissipative_and_invisible_to_the_task(model):
     rng = np.random.default_rng(9)
     q, qd = random_q(model, rng, 0.3), rng.normal(size=model.nq)
