@@ -11,6 +11,14 @@ Cases (Panda and iiwa by default; 3 seeds each):
   noisy         default circle, 3 laps, encoder noise 1e-4 rad and velocity noise 1e-3 rad/s (std)
   out_of_reach  a 0.45 m line along x through the start (0.1 laps/s, 2 laps): it leaves the workspace
                 (full stretch) and passes near the base axis
+  nominal_matched, regulation_matched
+                nominal (3 laps) and regulation with the CLIK gain at matched bandwidth, clik_pinv beside
+                osc_inverse_dynamics only: K = c(ζ)·ω_n, c(ζ) = √(1 − 2ζ² + √((1 − 2ζ²)² + 1)) (0.644 at
+                ζ = 1), so that the CLIK's ideal task error dynamics ẋ̃ = −K x̃ (the inner loop taken as exact)
+                and osc_inverse_dynamics' ẍ̃ + 2ζω_n ẋ̃ + ω_n² x̃ = 0 have the same −3 dB bandwidth of x/x̄
+                without feed-forward (K/(s + K) and ω_n²/(s² + 2ζω_n s + ω_n²)); the default K = 5ω_n is
+                7.8× wider (on the Panda 60 s⁻¹ against 7.7). The inner loop (ω_n) makes the real CLIK slower
+                than its ideal first order, most where K is near ω_n, as here.
 Metrics per episode:
   rms_position, max_position (m), rms_orientation, max_orientation (rad): after the first lap (nominal,
       elbow_out, obstacle), over the whole episode otherwise
@@ -18,10 +26,11 @@ Metrics per episode:
   collision_steps: env steps with a robot–obstacle contact; min_clearance (m, obstacle case)
   cyclic_drift: max over laps k ≥ 2 of ‖q(kT) − q((k−1)T)‖ (rad); first_lap_closure ‖q(T) − q(0)‖;
       final_drift: the last lap's ‖q(NT) − q((N−1)T)‖ (a late excursion and a steady drift look alike in the max)
-  settle_time: regulation only: the time after which ‖p̄ − p‖ ≤ 1 mm and ‖q̇‖ < 1e-3 rad/s (s; inf: never)
+  settle_time: regulation cases only: the time after which ‖p̄ − p‖ ≤ 1 mm and ‖q̇‖ < 1e-3 rad/s (s; inf: never)
   max_speed_ratio: max over steps and joints of |q̇_i| / velocity limit_i
   torque_tv: mean over env steps of Σ‖τ_k − τ_{k−1}‖₁ (N·m per env step; chattering, e.g. from noise)
   nonfinite_obs: any non-finite observation (must never happen); unstable; seconds (wall clock)
+Seeds: robot_envs.seeds.EVALUATION_SEEDS by default.
 Controller labels: the registry names, and clik_nullspace:<objective> for the three objectives (the obstacle
 objective only in the obstacle case), and clik_pinv:ff_accel (differentiate_feedback=False: q̈_r from the
 feed-forward part only) in the noisy case only.
@@ -37,6 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robot_envs.evaluation import _mean_ci, run_grid
+from robot_envs.seeds import EVALUATION_SEEDS
 
 ENV_ID = "robot_envs/CartesianTracking-v0"
 LABELS = {
@@ -57,11 +67,15 @@ CASES = {
     "elbow_far": dict(env={"initial_arm_angle": 1.0}, options=None, after_first_lap=True),
     "obstacle": dict(env={"obstacle": True}, options=None, after_first_lap=True),
     "regulation": dict(env={"radius": 0.0, "frequency": 1 / 6, "cycles": 1}, options={"initial_offset": [0.05, -0.05, 0.05, 0.1, 0.0, 0.0]},
-                       after_first_lap=False),
+                       after_first_lap=False, settle=True),
     "noisy": dict(env={"encoder_noise_std": 1e-4, "velocity_noise_std": 1e-3}, options=None, after_first_lap=True),
     "out_of_reach": dict(env={"path": "line", "radius": 0.45, "frequency": 0.1, "cycles": 2,
                               "path_kwargs": {"plane": "xz", "placement_spread": 0.0}}, options=None, after_first_lap=False),
 }
+CASES["nominal_matched"] = dict(CASES["nominal"], env={"cycles": 3}, matched_bandwidth=True)
+CASES["regulation_matched"] = dict(CASES["regulation"], matched_bandwidth=True)
+#: The like-for-like pair of the matched-bandwidth cases.
+MATCHED_LABELS = ("clik_pinv", "osc_inverse_dynamics")
 SETTLE_POSITION = 1e-3
 SETTLE_SPEED = 1e-3
 METRICS = ("rms_position", "max_position", "rms_orientation", "max_orientation", "min_manipulability", "min_limit_margin",
@@ -73,7 +87,7 @@ class CartesianEvalConfig:
     controllers: tuple[str, ...] = ()
     robots: tuple[str, ...] = ("panda", "kuka_iiwa")
     cases: tuple[str, ...] = tuple(CASES)
-    seeds: tuple[int, ...] = (0, 1, 2)
+    seeds: tuple[int, ...] = EVALUATION_SEEDS
     out_dir: str = "runs/evaluate/cartesian"
     workers: int = 2
     plot: bool = True
@@ -108,8 +122,17 @@ class CartesianEpisode:
     traces: dict = field(default_factory=dict, repr=False)
 
 
+def matched_clik_gain_factor(zeta: float) -> float:
+    """c(ζ) with K = c ω_n: K/(s + K) has the −3 dB bandwidth of ω_n²/(s² + 2ζω_n s + ω_n²), ω_n c(ζ)."""
+    a = 1.0 - 2.0 * zeta * zeta
+    return math.sqrt(a + math.sqrt(a * a + 1.0))
+
+
 def runs_in(label: str, case: str) -> bool:
-    """The obstacle objective needs the obstacle; the ff_accel variant is about noise; the rest runs everywhere."""
+    """The obstacle objective needs the obstacle; the ff_accel variant is about noise; the matched-bandwidth
+    cases compare clik_pinv with osc_inverse_dynamics; the rest runs everywhere."""
+    if CASES[case].get("matched_bandwidth"):
+        return label in MATCHED_LABELS
     if label == "clik_nullspace:obstacle":
         return case == "obstacle"
     if label == "clik_pinv:ff_accel":
@@ -122,10 +145,14 @@ def run_episode(label: str, robot: str, case: str, seed: int, spec_overrides: di
 
     import robot_envs  # noqa: F401  (registers the envs in a worker process)
 
+    from baselines.gains import robot_spec
+
     name, kwargs = LABELS[label]
     spec = CASES[case]
-    env = gym.make(ENV_ID, robot=robot, controller=name, controller_kwargs={**kwargs, **(spec_overrides or {})} or None,
-                   disable_env_checker=True, **spec["env"])
+    kwargs = {**kwargs, **(spec_overrides or {})}
+    if spec.get("matched_bandwidth") and name.startswith("clik_"):
+        kwargs["clik_gain_factor"] = matched_clik_gain_factor(robot_spec(robot, zeta=kwargs.get("zeta")).zeta)
+    env = gym.make(ENV_ID, robot=robot, controller=name, controller_kwargs=kwargs or None, disable_env_checker=True, **spec["env"])
     base = env.unwrapped
     try:
         with warnings.catch_warnings():
@@ -167,7 +194,7 @@ def run_episode(label: str, robot: str, case: str, seed: int, spec_overrides: di
     q_laps = np.array(q_laps)
     steps = np.linalg.norm(np.diff(q_laps, axis=0), axis=1) if len(q_laps) > 1 else np.array([])
     settle = math.nan
-    if case == "regulation":
+    if spec.get("settle"):
         outside = np.nonzero(~((pos <= SETTLE_POSITION) & (np.array(qd_norm) < SETTLE_SPEED)))[0]
         settle = 0.0 if len(outside) == 0 else (float(t[outside[-1]]) if outside[-1] + 1 < len(t) else math.inf)
 

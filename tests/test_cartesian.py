@@ -13,9 +13,12 @@ import pytest
 
 import robot_envs  # noqa: F401  (registers the env)
 from robot_envs.control import CARTESIAN_CONTROLLERS, CartesianReference, JointState, load_entry_point
+from robot_envs.seeds import EVALUATION_SEEDS
 
 ENV_ID = "robot_envs/CartesianTracking-v0"
 LAP_STEPS = 200  # 4 s at 50 Hz
+#: The bars run on the evaluation seeds (one of them where a whole episode per seed would be too slow).
+SEED = EVALUATION_SEEDS[0]
 OUT_OF_REACH = dict(path="line", radius=0.45, frequency=0.1, cycles=2, path_kwargs={"plane": "xz", "placement_spread": 0.0})
 
 
@@ -33,7 +36,7 @@ def env_factory():
         env.close()
 
 
-def run(env, seed=0, options=None, action=None):
+def run(env, seed=SEED, options=None, action=None):
     """Infos of a whole episode (zero action by default), with the reset info first."""
     _, info = env.reset(seed=seed, options=options)
     infos = [info]
@@ -210,12 +213,31 @@ def test_six_joint_arm_has_no_redundancy_to_use():
 
 
 # -- the issue's bars -------------------------------------------------------------------------------------
-@pytest.mark.parametrize("controller", ["clik_pinv", "osc_inverse_dynamics"])
-def test_default_circle_accuracy_after_the_first_lap(env_factory, controller):
+@pytest.mark.parametrize("controller, position_bound", [("clik_pinv", 1e-5), ("osc_inverse_dynamics", 5e-5)])
+def test_default_circle_accuracy_after_the_first_lap(env_factory, controller, position_bound):
+    """The issue's bar is 1 mm / 0.01 rad; the bounds are near the measured 2.1e-6 m (clik_pinv: the task loop
+    closed on the measured pose) and 2.0e-5 m (osc_inverse_dynamics)."""
     infos = run(env_factory(controller=controller))
     pos, ori = series(infos, "position_error")[LAP_STEPS:], series(infos, "orientation_error")[LAP_STEPS:]
     assert len(pos) == 2 * LAP_STEPS
-    assert rms(pos) <= 1e-3 and rms(ori) <= 0.01, (rms(pos), rms(ori))
+    assert rms(pos) <= position_bound and rms(ori) <= 1e-5, (rms(pos), rms(ori))
+    if controller == "clik_pinv":  # free of contact, the anti-windup bound (0.05 rad) never acts
+        assert max(i["controller"]["tracking_gap"] for i in infos[1:]) <= 1e-3
+        assert not any(i["controller"]["reference_held"] for i in infos[1:])
+
+
+@pytest.mark.parametrize("controller", ["clik_pinv", "clik_dls"])
+@pytest.mark.parametrize("seed, cycles", [(0, 2)] + [(s, 1) for s in EVALUATION_SEEDS])
+def test_clik_reference_does_not_wind_up_against_the_obstacle(env_factory, controller, seed, cycles):
+    """Blocked by the sphere, the unbounded q_r integrated the measured task error: on seed 0 (2 laps) it ran
+    1.36 rad ahead of q with the torque at the limits and the joints at 2.8× their speed limits. Held within
+    0.05 rad of q: the gap ≤ 0.1 rad and the joints within their URDF limits, while the arm does hit the sphere."""
+    env = env_factory(controller=controller, obstacle=True, cycles=cycles)
+    infos = run(env, seed=seed)
+    gap = max(i["controller"]["tracking_gap"] for i in infos[1:])
+    speed = (np.abs(series(infos, "qd")) / env.unwrapped.robot.limits.velocity).max()
+    assert series(infos, "collision").sum() >= 20
+    assert gap <= 0.1 and speed <= 1.0, (gap, speed)
 
 
 def test_pseudo_inverse_is_not_repeatable_and_augmented_is(env_factory):
@@ -233,7 +255,7 @@ def test_null_space_manipulability_raises_the_minimum(env_factory):
     over clik_pinv's; ≥ 1.2× on the mean, and a raise on every seed (the gradient is local: on seed 2 the
     start posture is already near a local maximum and the raise is 1.16×)."""
     ratios = []
-    for seed in range(3):
+    for seed in EVALUATION_SEEDS:
         w = {name: series(run(env_factory(controller=name, controller_kwargs=kw, initial_arm_angle=0.3), seed=seed), "manipulability").min()
              for name, kw in (("clik_pinv", None), ("clik_nullspace", {"objective": "manipulability"}))}
         ratios.append(w["clik_nullspace"] / w["clik_pinv"])
@@ -246,13 +268,15 @@ def test_null_space_joint_limits_raises_the_minimum_margin(env_factory):
     assert m["clik_nullspace"] >= m["clik_pinv"] + 0.03, m
 
 
-def test_obstacle_rule_puts_the_sphere_in_the_pinv_elbows_way_and_null_space_avoids_it(env_factory):
-    pinv = run(env_factory(controller="clik_pinv", obstacle=True))
-    assert pinv[0]["obstacle_clearance"] > 0.02  # clear at the start
-    assert series(pinv, "collision").sum() >= 20
-    avoid = run(env_factory(controller="clik_nullspace", controller_kwargs={"objective": "obstacle"}, obstacle=True))
+@pytest.mark.parametrize("seed", EVALUATION_SEEDS)
+def test_obstacle_rule_puts_the_sphere_in_the_pinv_elbows_way_and_null_space_avoids_it(env_factory, seed):
+    """clik_pinv's contacts over one lap are in the windup test above; here: clear at the start, and the
+    obstacle objective avoids the sphere for the evaluation case's 3 laps (no contact step) at 2.1e-6 m RMS."""
+    env = env_factory(controller="clik_nullspace", controller_kwargs={"objective": "obstacle"}, obstacle=True)
+    avoid = run(env, seed=seed)
+    assert avoid[0]["obstacle_clearance"] > 0.005  # the rule's start clearance
     assert not series(avoid, "collision").any() and series(avoid, "obstacle_clearance").min() > 0
-    assert rms(series(avoid, "position_error")[LAP_STEPS:]) <= 1e-3
+    assert rms(series(avoid, "position_error")[LAP_STEPS:]) <= 1e-5
 
 
 def test_osc_pd_gravity_regulates_and_comes_to_rest_within_5_s(env_factory):
