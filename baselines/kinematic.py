@@ -207,7 +207,8 @@ class DLSGains(CLIKGains):
     """damping_max λ_max (m or rad, at w = 0) and manipulability_threshold w₀: λ² = λ_max²(1 − (w/w₀)²) below w₀,
     0 above: the schedule of Chiaverini, Siciliano & Egeland (1994), with the manipulability w in place of
     their σ_min (Nakamura & Hanafusa's λ = λ₀(1 − w/w₀)² damps far less until w is small: out of reach it let
-    the Panda's joints overshoot their velocity limits by 38 %). limit_velocity is on by default, at 0.9 of the limits: beyond
+    the Panda's joints overshoot their velocity limits by 38 %; the out_of_reach line has no placement spread,
+    so it is the same path on tuning and evaluation seeds). limit_velocity is on by default, at 0.9 of the limits: beyond
     the workspace the task error, and K x̃ with it, grows without bound, and damping alone bounds ‖q̇_r‖ only
     by ‖x̄̇ + K x̃‖/(2λ); the margin covers the inner loop's overshoot of q̇_r."""
 
@@ -256,7 +257,8 @@ class NullSpaceGains(CLIKGains):
     influence_distance: float = 0.2
 
 
-#: Default k₀ per objective (chosen on the default circle, Panda; `robot-envs evaluate` reports the effect).
+#: Default k₀ per objective (chosen on the default circle, Panda, on the tuning seeds robot_envs.seeds.TUNING_SEEDS;
+#: `robot-envs evaluate` reports the effect on the evaluation seeds).
 DEFAULT_K0 = {"manipulability": 20.0, "joint_limits": 20.0, "obstacle": 100.0}
 
 

@@ -251,9 +251,9 @@ def test_pseudo_inverse_is_not_repeatable_and_augmented_is(env_factory):
 
 
 def test_null_space_manipulability_raises_the_minimum(env_factory):
-    """The README's elbow_out figures: per seed 0–2, the path's min manipulability with the projected gradient
-    over clik_pinv's; ≥ 1.2× on the mean, and a raise on every seed (the gradient is local: on seed 2 the
-    start posture is already near a local maximum and the raise is 1.16×)."""
+    """The README's elbow_out figures: per evaluation seed, the path's min manipulability with the projected
+    gradient over clik_pinv's; ≥ 1.2× on the mean, and a raise on every seed (the gradient is local: measured
+    1.46× / 1.31× / 1.12× on seeds 100 / 101 / 102, where the start posture is nearer a local maximum)."""
     ratios = []
     for seed in EVALUATION_SEEDS:
         w = {name: series(run(env_factory(controller=name, controller_kwargs=kw, initial_arm_angle=0.3), seed=seed), "manipulability").min()

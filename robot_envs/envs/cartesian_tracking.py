@@ -105,7 +105,8 @@ class CartesianTrackingEnv(ArmEnv):
     min(q − q_m, q_M − q)/(q_M − q_m)), `collision` (a robot–obstacle contact in any physics step of the step),
     `obstacle_clearance` (m, signed distance arm–sphere at the end of the step; only with obstacle=True),
     `q` (rad), `qd` (rad/s), `torque`, `torque_variation`, `saturation`, `time`, `unstable` (as in JointTracking),
-    `path_reachable` (bool), `controller` (the controller's diagnostics, e.g. DLS damping, arm angle).
+    `path_reachable` (bool), `controller` (the controller's diagnostics, e.g. DLS damping, arm angle; for the
+    clik_* controllers `tracking_gap` ‖q_r − q‖∞ (rad) and `reference_held`, their anti-windup).
 
     ## Arguments
     | kwarg | default | meaning |
