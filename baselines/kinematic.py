@@ -25,8 +25,10 @@ q̇_r as the held reference's velocity feeds the measured q̇, and its differenc
 damping and the arm diverged, 20× its speed limits within 2.4 s; holding the position but keeping q̇_r left
 the joints at 1.02–1.09× their limits). Held, the gap stays ≤ 0.051 rad and the joints ≤ 0.77× their limits
 in that case on seeds 0–3 and 100–102; with 0.02 rad clik_pinv reached 1.48×. Free of contact and of the
-joint limits the bound never acts (the gap stays ≤ 0.04 rad, the start of the obstacle objective's
-self-motion included): the free-space and noisy results are unchanged, bit for bit.
+joint limits the bound never acts — the largest gap there, 0.047 rad, is the obstacle objective's start on
+tuning seed 1 (0.040 on seed 102), under 1e-4 rad encoder noise 4e-4 — so the free-space and noisy results
+are unchanged, bit for bit. It does act in a large correction: regulating from 8.7 cm away, K x̃ = 5 m/s
+runs q_r ahead; held, clik_pinv settles in 1.5–1.6 s at ≤ 0.69× the velocity limits (unbounded: 0.9 s at 1.9×).
 """
 
 from __future__ import annotations
