@@ -28,7 +28,8 @@ in that case on seeds 0–3 and 100–102; with 0.02 rad clik_pinv reached 1.48�
 joint limits the bound never acts — the largest gap there, 0.047 rad, is the obstacle objective's start on
 tuning seed 1 (0.040 on seed 102), under 1e-4 rad encoder noise 4e-4 — so the free-space and noisy results
 are unchanged, bit for bit. It does act in a large correction: regulating from 8.7 cm away, K x̃ = 5 m/s
-runs q_r ahead; held, clik_pinv settles in 1.5–1.6 s at ≤ 0.69× the velocity limits (unbounded: 0.9 s at 1.9×).
+runs q_r ahead; held, clik_pinv settles in 1.5–1.6 s at ≤ 0.69× the velocity limits (unbounded: 0.9 s at
+up to 2.1×; seeds 100–102).
 """
 
 from __future__ import annotations
