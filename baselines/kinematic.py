@@ -22,8 +22,8 @@ off. The classic CLIK does not wind up, but its reference goes through the spher
 Hence the anti-windup: the next q_r is held within ±0.05 rad of q (per joint, like the joint-limit clamp),
 and a held joint's reference is a position only — no velocity or acceleration feed-forward (back-calculating
 q̇_r as the held reference's velocity feeds the measured q̇, and its difference q̈, back: it cancels the
-damping and the arm diverged, 20× its speed limits within 2.4 s; holding the position but keeping q̇_r left
-the joints at 1.02–1.09× their limits). Held, the gap stays ≤ 0.051 rad and the joints ≤ 0.77× their limits
+damping, the joints reached 3.1× (clik_pinv) and 3.6× (clik_dls) their speed limits and clik_augmented
+diverged; holding the position but keeping q̇_r left clik_pinv at 1.02×, clik_augmented at 1.09×). Held, the gap stays ≤ 0.051 rad and the joints ≤ 0.77× their limits
 in that case on seeds 0–3 and 100–102; with 0.02 rad clik_pinv reached 1.48×. Free of contact and of the
 joint limits the bound never acts — the largest gap there, 0.047 rad, is the obstacle objective's start on
 tuning seed 1 (0.040 on seed 102), under 1e-4 rad encoder noise 4e-4 — so the free-space and noisy results
