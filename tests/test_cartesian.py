@@ -150,6 +150,9 @@ def test_residual_acts_in_the_controllers_command_space(env_factory):
     ({"initial_arm_angle": "0.3"}, "initial_arm_angle"),
     ({"obstacle": "yes"}, "obstacle must be True or False"),
     ({"controller": "clik_pinv", "controller_kwargs": {"k": 2000}}, "k·dt"),
+    ({"controller": "clik_pinv", "controller_kwargs": {"tracking_gap_bound": 0.0}}, "tracking_gap_bound"),
+    ({"controller": "clik_dls", "controller_kwargs": {"task_feedback": "pose"}}, "measured, reference"),
+    ({"controller": "osc_pd_gravity", "controller_kwargs": {"damping": "joint"}}, "error, velocity"),
 ])
 def test_bad_arguments_name_the_problem(kwargs, match):
     with pytest.raises(ValueError, match=match):
