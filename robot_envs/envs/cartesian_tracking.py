@@ -121,7 +121,8 @@ class CartesianTrackingEnv(ArmEnv):
     `obstacle_clearance` (m, signed distance arm–sphere at the end of the step; only with obstacle=True),
     `q` (rad), `qd` (rad/s), `torque`, `torque_variation`, `saturation`, `time`, `unstable` (as in JointTracking),
     `path_reachable` (bool), `controller` (the controller's diagnostics, e.g. DLS damping, arm angle, σ_min of
-    the augmented Jacobian, velocity scaling).
+    the augmented Jacobian, velocity scaling; for the clik_* controllers `tracking_gap` ‖q_r − q‖∞ (rad) and
+    `reference_held`, their anti-windup).
 
     ## Arguments
     | kwarg | default | meaning |
