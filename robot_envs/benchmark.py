@@ -20,6 +20,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from robot_envs.progress import Progress
+
 
 @dataclass
 class BenchConfig:
@@ -76,7 +78,7 @@ class _BareReplay:
         self.robot = make_plant(self.world, config.robot).robot
 
     def time(self, start_q, start_qd, torques) -> float:
-        import pybullet as pb
+        from robot_envs.sim.bullet import pb
 
         cid, body, joints = self.world.client, self.robot.body, self.robot.joint_indices
         rows = [list(map(float, tau)) for tau in torques]
@@ -121,12 +123,14 @@ def bench(config: BenchConfig = BenchConfig(), echo=print) -> dict:
     peer = _make_peer() if config.peer else None
     env_time = bare_time = peer_time = np.inf
     # Interleaved repeats: each contender sees the same machine weather; the best of each is kept.
-    for _ in range(config.repeats):
-        elapsed, (q0, qd0, torques) = _time_env(env, config.steps)
-        env_time = min(env_time, elapsed)
-        bare_time = min(bare_time, bare.time(q0, qd0, torques))
-        if peer is not None:
-            peer_time = min(peer_time, _time_peer(peer, config.steps))
+    with Progress(config.repeats, "bench", unit="repeats") as progress:
+        for _ in range(config.repeats):
+            elapsed, (q0, qd0, torques) = _time_env(env, config.steps)
+            env_time = min(env_time, elapsed)
+            bare_time = min(bare_time, bare.time(q0, qd0, torques))
+            if peer is not None:
+                peer_time = min(peer_time, _time_peer(peer, config.steps))
+            progress.advance(1, f"best so far: env {config.steps / env_time:.0f} steps/s, env / bare {env_time / bare_time:.2f}×")
     frame_skip = env.unwrapped.frame_skip
     env.close()
     bare.close()

@@ -22,6 +22,9 @@ Metrics per episode:
   max_speed_ratio: max over steps and joints of |q̇_i| / velocity limit_i
   torque_tv: mean over env steps of Σ‖τ_k − τ_{k−1}‖₁ (N·m per env step; chattering, e.g. from noise)
   nonfinite_obs: any non-finite observation (must never happen); unstable; seconds (wall clock)
+Units: in the printed table's headers, in every CSV column name, and in results.json's "units" map (UNITS).
+Figure: cartesian.png, one panel per (case, robot), every seed (mean line, min–max band), one colour and line
+style per label (robot_envs.plot_style), one legend for every line drawn.
 Controller labels: the registry names, and clik_nullspace:<objective> for the three objectives (the obstacle
 objective only in the obstacle case), and clik_pinv:ff_accel (differentiate_feedback=False: q̈_r from the
 feed-forward part only) in the noisy case only.
@@ -64,6 +67,12 @@ CASES = {
 }
 SETTLE_POSITION = 1e-3
 SETTLE_SPEED = 1e-3
+#: Units of the rows' and episodes' numeric keys (derived keys max_x, worst_x, x_ci95 take x's unit). √det JJᵀ of
+#: the 6×n Jacobian (three rows m/rad, three rad/rad) is in m³; the margin is a fraction of each joint's range.
+UNITS = {"episodes": "count", "unstable": "episodes", "nonfinite_obs": "episodes", "rms_position": "m", "max_position": "m",
+         "rms_orientation": "rad", "max_orientation": "rad", "min_manipulability": "m³", "min_limit_margin": "–",
+         "collision_steps": "env steps", "min_clearance": "m", "cyclic_drift": "rad", "first_lap_closure": "rad",
+         "final_drift": "rad", "settle_time": "s", "max_speed_ratio": "–", "torque_tv": "N·m/env step", "seconds": "s"}
 METRICS = ("rms_position", "max_position", "rms_orientation", "max_orientation", "min_manipulability", "min_limit_margin",
            "collision_steps", "min_clearance", "cyclic_drift", "first_lap_closure", "final_drift", "settle_time", "max_speed_ratio", "torque_tv", "seconds")
 
@@ -189,7 +198,7 @@ def run_episode(label: str, robot: str, case: str, seed: int, spec_overrides: di
         nonfinite_obs=nonfinite, unstable=unstable,
         path_reachable=bool(info.get("path_reachable", True)), seconds=seconds,
         traces={"t": t.tolist(), "position_error": pos.tolist(), "manipulability": list(map(float, w)), "limit_margin": list(map(float, margin)),
-                "clearance": list(map(float, clear)), "speed_ratio": speed},
+                "clearance": list(map(float, clear)), "speed_ratio": speed, "torque_tv": list(map(float, tv))},
     )
 
 
@@ -226,52 +235,69 @@ def _g(x, digits=3):
 
 
 def format_table(rows: list[dict]) -> str:
-    head = (f"{'robot':10s} {'case':12s} {'controller':30s} {'RMS pos m':>10s} {'RMS ori':>9s} {'min w':>7s} {'margin':>7s} "
-            f"{'coll':>5s} {'drift/lap':>9s} {'settle':>6s} {'|q̇|/lim':>8s} {'τ TV':>8s} {'unst':>4s}")
+    head = (f"{'robot':10s} {'case':12s} {'controller':30s} {'RMS pos (m)':>11s} {'RMS ori (rad)':>13s} {'min w (m³)':>10s} "
+            f"{'margin (–)':>10s} {'contact (steps)':>15s} {'drift/lap (rad)':>15s} {'settle (s)':>10s} {'|q̇|/lim (–)':>12s} "
+            f"{'τ TV (N·m/step)':>15s} {'unstable':>8s}")
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r['robot']:10s} {r['case']:12s} {r['controller']:30s} {_g(r['rms_position']):>10s} {_g(r['rms_orientation']):>9s} "
-                     f"{_g(r['min_manipulability']):>7s} {_g(r['min_limit_margin']):>7s} {r['max_collision_steps']:5d} "
-                     f"{_g(r['max_cyclic_drift']):>9s} {_g(r['max_settle_time']):>6s} {_g(r['worst_max_speed_ratio']):>8s} "
-                     f"{_g(r['torque_tv']):>8s} {r['unstable']:4d}")
+        lines.append(f"{r['robot']:10s} {r['case']:12s} {r['controller']:30s} {_g(r['rms_position']):>11s} {_g(r['rms_orientation']):>13s} "
+                     f"{_g(r['min_manipulability']):>10s} {_g(r['min_limit_margin']):>10s} {r['max_collision_steps']:15d} "
+                     f"{_g(r['max_cyclic_drift']):>15s} {_g(r['max_settle_time']):>10s} {_g(r['worst_max_speed_ratio']):>12s} "
+                     f"{_g(r['torque_tv']):>15s} {str(r['unstable']) + '/' + str(r['episodes']):>8s}")
     return "\n".join(lines)
 
 
-def plot(results: list[CartesianEpisode], path: str) -> None:
+#: The figure's panels: case, trace, y label, log scale, reference line (y, legend label) or None.
+PANELS = [("nominal", "position_error", "‖p̄ − p‖ (m)", True, None),
+          ("elbow_out", "manipulability", "w = √det JJᵀ (m³)", False, None),
+          ("elbow_far", "limit_margin", "joint-limit margin (fraction of range)", False, (0.0, "joint limit (margin 0)")),
+          ("obstacle", "clearance", "arm–sphere distance (m)", False, (0.0, "contact (distance 0)")),
+          ("regulation", "position_error", "‖p̄ − p‖ (m)", True, None),
+          ("noisy", "torque_tv", "τ TV per env step (N·m)", True, None),
+          ("out_of_reach", "speed_ratio", "max_i |q̇_i| / limit_i (–)", False, (1.0, "joint velocity limit"))]
+
+
+def figure(results: list[CartesianEpisode]):
+    """cartesian.png: per case and robot the trace that case is about, every label over seeds."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = [("nominal", "position_error", "‖p̄ − p‖ (m)", True), ("elbow_out", "manipulability", "√det JJᵀ", False),
-              ("elbow_far", "limit_margin", "joint-limit margin", False),
-              ("obstacle", "clearance", "arm–sphere distance (m)", False), ("regulation", "position_error", "‖p̄ − p‖ (m)", True),
-              ("out_of_reach", "speed_ratio", "max |q̇_i| / limit_i", False)]
+    from robot_envs import plot_style
+
     robots = sorted({r.robot for r in results})
-    panels = [p for p in panels if any(r.case == p[0] for r in results)]
+    panels = [p for p in PANELS if any(r.case == p[0] for r in results)]
     if not panels:
-        return
-    fig, axes = plt.subplots(len(panels), len(robots), figsize=(7 * len(robots), 3.0 * len(panels)), squeeze=False)
-    first_seed = min(r.seed for r in results)
+        return None
+    fig, axes = plt.subplots(len(panels), len(robots), figsize=(7 * len(robots), 2.9 * len(panels) + 1.4), squeeze=False)
+    seeds = sorted({r.seed for r in results})
+    floor = []
     for col, robot in enumerate(robots):
-        for row, (case, key, label, log) in enumerate(panels):
+        for row, (case, key, ylabel, log, reference) in enumerate(panels):
             ax = axes[row, col]
-            for r in results:
-                if (r.robot, r.case, r.seed) == (robot, case, first_seed):
-                    y = np.asarray(r.traces[key], float)
-                    (ax.semilogy if log else ax.plot)(r.traces["t"], np.maximum(y, 1e-9) if log else y, label=r.controller, lw=1)
-            if case == "obstacle":
-                ax.axhline(0.0, color="k", lw=0.8)
-            if case == "out_of_reach":
-                ax.axhline(1.0, color="k", lw=0.8)
-            ax.set_title(f"{robot} — {case} (seed {first_seed})")
-            ax.set_ylabel(label)
+            group = [r for r in results if (r.robot, r.case) == (robot, case)]
+            for label in [l for l in LABELS if any(r.controller == l for r in group)]:
+                traces = [(r.traces["t"], r.traces[key]) for r in group if r.controller == label]
+                if plot_style.draw_seeds(ax, traces, label, log=log) and ax not in floor:
+                    floor.append(ax)
+            if reference is not None:
+                ax.axhline(reference[0], **plot_style.REFERENCE_STYLE, label=reference[1])
+            ax.set_title(f"{robot} — {case}", fontsize=10)
+            ax.set_ylabel(ylabel)
             ax.grid(True, which="both", alpha=0.3)
         axes[-1, col].set_xlabel("t (s)")
-    axes[0, 0].legend(ncol=3, fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    for ax in floor:
+        ax.axhline(1e-9, **plot_style.FLOOR_STYLE, label="plot floor 1e-9 (smaller values drawn on it)")
+    plot_style.finish(fig, f"CartesianTracking: line = mean over seeds {', '.join(map(str, seeds))}, band = min–max over seeds",
+                      ncol=4)
+    return fig
+
+
+def figures(results: list[CartesianEpisode]) -> dict:
+    """Every figure `evaluate --env cartesian` writes: file name → matplotlib Figure."""
+    fig = figure(results)
+    return {"cartesian.png": fig} if fig is not None else {}
 
 
 def evaluate(config: CartesianEvalConfig = CartesianEvalConfig(), echo=print) -> list[dict]:
@@ -297,4 +323,5 @@ def evaluate(config: CartesianEvalConfig = CartesianEvalConfig(), echo=print) ->
     skipped = sorted({(label, case) for case in config.cases for label in labels if not runs_in(label, case)})
     echo(f"evaluate {ENV_ID}: {len(jobs)} episodes on {config.workers} worker(s)"
          + (f"; not run (variant tied to another case): {', '.join(f'{l} in {c}' for l, c in skipped)}" if skipped else ""))
-    return run_grid(config, jobs, run_episode, summarize, format_table, plot, "cartesian.png", echo)
+    return run_grid(config, jobs, run_episode, summarize, format_table, figures, UNITS,
+                    lambda job: (job[1], job[2], job[0]), echo)

@@ -9,6 +9,11 @@ Metrics per episode (from `info`, sampled at every env step inside the window):
               null in results.json where it is not defined or never reached)
   seconds     wall-clock time of the episode                         (s)
 Each (controller, robot, case) row reports the mean over seeds and a 95 % t-interval half-width.
+Units: in the printed table's headers, in every CSV column name ("rms_error (rad)"), and in results.json's
+"units" map (its keys stay bare: rms_error, rms_error_ci95, ...).
+Figures: error_vs_time.png (RMS over joints of q̄ − q, the quantity whose RMS over the window the table
+reports) and torque_vs_time.png (RMS over joints of τ, likewise for τ RMS); every seed as a mean line and
+a min–max band, the scoring window shaded, one colour and line style per controller (robot_envs.plot_style).
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import json
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -32,6 +37,10 @@ CASES = {
     "regulation": dict(env={"trajectory_kwargs": {"amplitude": 0.0}, "episode_seconds": 3.0}, options={"initial_error": 0.2}, window=0.0),
 }
 SETTLE_TOLERANCE = 1e-3
+#: The unit of every numeric column of the rows and episodes (derived keys: <key>_ci95, max_<key>, worst_<key>,
+#: <key>_max take their key's unit; booleans and names have none).
+UNITS = {"episodes": "count", "unstable": "episodes", "rms_error": "rad", "max_error": "rad", "torque_rms": "N·m",
+         "torque_tv": "N·m", "settle_time": "s", "seconds": "s"}
 
 
 @dataclass
@@ -65,6 +74,7 @@ class EpisodeResult:
     unstable: bool
     trace_t: list = field(default_factory=list, repr=False)
     trace_error: list = field(default_factory=list, repr=False)
+    trace_torque: list = field(default_factory=list, repr=False)
 
 
 def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, episode_seconds: float,
@@ -108,7 +118,9 @@ def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, 
         max_error=float(np.abs(we).max()) if not unstable else math.inf,
         torque_rms=float(np.sqrt(np.mean(wt**2))),
         torque_tv=float(tv), settle_time=settle, seconds=seconds, unstable=unstable,
-        trace_t=t.tolist(), trace_error=np.linalg.norm(err, axis=1).tolist(),
+        # Per sample, the RMS over joints: its RMS over the window is the table's rms_error (torque_rms).
+        trace_t=t.tolist(), trace_error=np.sqrt(np.mean(err**2, axis=1)).tolist(),
+        trace_torque=np.sqrt(np.mean(tau**2, axis=1)).tolist(),
     )
 
 
@@ -148,81 +160,168 @@ def summarize(results: list[EpisodeResult]) -> list[dict]:
 
 def format_table(rows: list[dict]) -> str:
     w = max([5] + [len(r["robot"]) for r in rows])
-    head = f"{'robot':{w}s} {'case':10s} {'controller':16s} {'RMS err (rad)':>22s} {'max err':>10s} {'τ RMS':>8s} {'τ TV':>10s} {'settle s':>8s} {'ep s':>6s} {'unst':>4s}"
+    head = (f"{'robot':{w}s} {'case':10s} {'controller':16s} {'RMS err (rad) ±95 %':>22s} {'max err (rad)':>13s} {'τ RMS (N·m)':>11s} "
+            f"{'τ TV (N·m)':>10s} {'settle (s)':>10s} {'wall (s)':>8s} {'unstable':>8s}")
     lines = [head, "-" * len(head)]
     for r in rows:
         ci = r["rms_error_ci95"]
         rms = f"{r['rms_error']:.3e}" + (f" ±{ci:.1e}" if np.isfinite(ci) else "")
+        settle = "-" if math.isnan(r["settle_time"]) else format(r["settle_time"], ".3f")
         lines.append(
-            f"{r['robot']:{w}s} {r['case']:10s} {r['controller']:16s} {rms:>22s} {r['max_error']:10.3e} {r['torque_rms']:8.2f} "
-            f"{r['torque_tv']:10.1f} {'-' if math.isnan(r['settle_time']) else format(r['settle_time'], '8.3f'):>8s} {r['seconds']:6.2f} {r['unstable']:4d}"
+            f"{r['robot']:{w}s} {r['case']:10s} {r['controller']:16s} {rms:>22s} {r['max_error']:13.3e} {r['torque_rms']:11.2f} "
+            f"{r['torque_tv']:10.1f} {settle:>10s} {r['seconds']:8.2f} {str(r['unstable']) + '/' + str(r['episodes']):>8s}"
         )
     return "\n".join(lines)
 
 
-def plot(results: list[EpisodeResult], path: str) -> None:
+def _time_figure(results: list[EpisodeResult], trace: str, ylabel: str, log: bool, what: str):
+    """One panel per (robot, case), every controller's `trace` over time (mean and min–max over seeds)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from robot_envs import plot_style
+
     panels = sorted({(r.robot, r.case) for r in results}, key=lambda k: (k[0], list(CASES).index(k[1])))
-    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 3.2 * len(panels)), squeeze=False)
-    first_seed = min(r.seed for r in results)
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 3.0 * len(panels) + 1.6), squeeze=False)
+    seeds = sorted({r.seed for r in results})
+    floor = []
     for ax, (robot, case) in zip(axes[:, 0], panels):
-        for r in sorted(results, key=lambda r: r.controller):
-            if (r.robot, r.case, r.seed) == (robot, case, first_seed):
-                ax.semilogy(r.trace_t, np.maximum(r.trace_error, 1e-9), label=r.controller, lw=1)
-        ax.set_title(f"{robot} — {case} (seed {first_seed})")
-        ax.set_ylabel("‖q̄ − q‖ (rad)")
+        group = [r for r in results if (r.robot, r.case) == (robot, case)]
+        for controller in sorted({r.controller for r in group}, key=_style_order):
+            traces = [(r.trace_t, getattr(r, trace)) for r in group if r.controller == controller]
+            if plot_style.draw_seeds(ax, traces, controller, log=log) and ax not in floor:
+                floor.append(ax)
+        window = CASES[case]["window"]
+        if window > 0:
+            end = max(r.trace_t[-1] for r in group if r.trace_t)
+            ax.axvspan(window * end, end, color="0.85", alpha=0.5, lw=0, zorder=0,
+                       label=f"scoring window (last {(1 - window) * end:g} s)")
+        ax.set_title(f"{robot} — {case}", fontsize=10)
+        ax.set_ylabel(ylabel)
         ax.grid(True, which="both", alpha=0.3)
+    for ax in floor:
+        ax.axhline(1e-9, **plot_style.FLOOR_STYLE, label="plot floor 1e-9 (smaller values drawn on it)")
     axes[-1, 0].set_xlabel("t (s)")
-    axes[0, 0].legend(ncol=4, fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    caption = f"{what}: line = mean over seeds {', '.join(map(str, seeds))}, band = min–max over seeds"
+    for (a, b), where in plot_style.coinciding(fig).items():
+        caption += "\n" + _coincidence_note(a, b, where)
+    plot_style.finish(fig, caption, ncol=4)
+    return fig
 
 
-def run_grid(config, jobs: list, episode, summarize_fn, table_fn, plot_fn, plot_name: str, echo=print) -> list[dict]:
-    """Run episode(*job) for every job (on config.workers processes), print table_fn(summarize_fn(results)),
-    write the outputs and, with config.plot, plot_fn(results, <out_dir>/plot_name). Returns the rows."""
+def _coincidence_note(a: str, b: str, where: list[str]) -> str:
+    import textwrap
+
+    from robot_envs.plot_style import style
+
+    under, over = sorted((a, b), key=_style_order)  # drawn in this order: `over` on top
+    how = "dashed " if style(over).linestyle != "-" else ""
+    panels = ", ".join(w.replace(" — ", "/") for w in where)
+    return textwrap.fill(f"{under} and {over} agree within 1 % in {panels}: {over} drawn {how}over {under}", 130)
+
+
+def _style_order(label: str):
+    from robot_envs.plot_style import STYLES
+
+    order = list(STYLES)
+    return (order.index(label) if label in order else len(order), label)
+
+
+def error_figure(results: list[EpisodeResult]):
+    """error_vs_time.png: RMS over joints of the tracking error q̄ − q (rad), log scale."""
+    return _time_figure(results, "trace_error", "RMS over joints of q̄ − q (rad)", True, "JointTracking tracking error")
+
+
+def torque_figure(results: list[EpisodeResult]):
+    """torque_vs_time.png: RMS over joints of the applied torque τ (N·m)."""
+    return _time_figure(results, "trace_torque", "RMS over joints of τ (N·m)", False, "JointTracking applied torque")
+
+
+def figures(results: list[EpisodeResult]) -> dict:
+    """Every figure `evaluate` writes: file name → matplotlib Figure."""
+    return {"error_vs_time.png": error_figure(results), "torque_vs_time.png": torque_figure(results)}
+
+
+def run_grid(config, jobs: list, episode, summarize_fn, table_fn, figures_fn, units: dict, group_of, echo=print) -> list[dict]:
+    """Run episode(*job) for every job (on config.workers processes) with a progress report on stderr (one line
+    per finished group_of(job), e.g. (robot, case, controller), when it is not a terminal), print
+    table_fn(summarize_fn(results)), write the outputs and, with config.plot, every figure of
+    figures_fn(results) (file name → Figure) under config.out_dir. Returns the rows."""
+    from collections import Counter
+
+    from robot_envs.progress import Progress
+
     start = time.perf_counter()
-    if config.workers > 1:
-        with ProcessPoolExecutor(config.workers) as pool:
-            results = list(pool.map(episode, *zip(*jobs)))
-    else:
-        results = [episode(*job) for job in jobs]
+    left = Counter(group_of(job) for job in jobs)
+    results: list = [None] * len(jobs)
+    with Progress(len(jobs), "evaluate", unit="episodes") as progress:
+        def finished(i: int, result) -> None:
+            results[i] = result
+            key = group_of(jobs[i])
+            left[key] -= 1
+            progress.advance(1, f"{' '.join(map(str, key))}: done" if left[key] == 0 else None)
+
+        if config.workers > 1:
+            with ProcessPoolExecutor(config.workers) as pool:
+                futures = {pool.submit(episode, *job): i for i, job in enumerate(jobs)}
+                for future in as_completed(futures):
+                    finished(futures[future], future.result())
+        else:
+            for i, job in enumerate(jobs):
+                finished(i, episode(*job))
     rows = summarize_fn(results)
     echo(table_fn(rows))
-    write_outputs(config, rows, results, start)
+    write_outputs(config, rows, results, start, units)
+    names = []
     if config.plot:
-        plot_fn(results, os.path.join(config.out_dir, plot_name))
-    echo(f"wrote {config.out_dir}/results.json, results.csv, episodes.csv" + (f", {plot_name}" if config.plot else "")
+        import matplotlib.pyplot as plt
+
+        for name, fig in figures_fn(results).items():
+            fig.savefig(os.path.join(config.out_dir, name), dpi=100)
+            plt.close(fig)
+            names.append(name)
+    echo(f"wrote {config.out_dir}/" + ", ".join(["results.json", "results.csv", "episodes.csv"] + names)
          + f" in {time.perf_counter() - start:.0f} s")
     return rows
 
 
-def write_outputs(config, rows: list[dict], results: list, start: float) -> None:
-    """results.json (config, rows, wall time; strict JSON: NaN — no value, e.g. settle time outside
+def unit_of(key: str, units: dict) -> str | None:
+    """The unit of a row or episode key: its own, or that of the metric it is derived from (x_ci95, max_x,
+    worst_x, x_max)."""
+    for k in (key, key.removesuffix("_ci95"), key.removesuffix("_max"), key.removeprefix("max_"), key.removeprefix("worst_")):
+        if k in units:
+            return units[k]
+    return None
+
+
+def _column(key: str, value, units: dict) -> str:
+    """A CSV column name: the key, with its unit in parentheses (booleans and names have none)."""
+    unit = None if isinstance(value, (bool, str)) else unit_of(key, units)
+    return f"{key} ({unit})" if unit else key
+
+
+def write_outputs(config, rows: list[dict], results: list, start: float, units: dict) -> None:
+    """results.json (config, rows, their units, wall time; strict JSON: NaN — no value, e.g. settle time outside
     regulation — and ∞ — never settled — become null), results.csv (rows) and episodes.csv (one line per
-    episode, traces left out) under config.out_dir."""
+    episode, traces left out) under config.out_dir; CSV column names carry their units."""
     os.makedirs(config.out_dir, exist_ok=True)
     with open(os.path.join(config.out_dir, "results.json"), "w") as f:
         clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()} for r in rows]
-        json.dump({"config": asdict(config), "rows": clean, "wall_seconds": time.perf_counter() - start}, f, indent=1, allow_nan=False)
-    with open(os.path.join(config.out_dir, "results.csv"), "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    with open(os.path.join(config.out_dir, "episodes.csv"), "w", newline="") as f:
-        fields = [k for k in asdict(results[0]) if not k.startswith("trace")]
-        writer = csv.DictWriter(f, fieldnames=fields)
-        writer.writeheader()
-        writer.writerows({k: v for k, v in asdict(r).items() if k in fields} for r in results)
+        row_units = {k: unit_of(k, units) for k in rows[0] if _column(k, rows[0][k], units) != k}
+        json.dump({"config": asdict(config), "units": row_units, "rows": clean, "wall_seconds": time.perf_counter() - start},
+                  f, indent=1, allow_nan=False, ensure_ascii=False)
+    episodes = [{k: v for k, v in asdict(r).items() if not k.startswith("trace") and k != "traces"} for r in results]
+    for name, table in (("results.csv", rows), ("episodes.csv", episodes)):
+        with open(os.path.join(config.out_dir, name), "w", newline="", encoding="utf-8") as f:
+            writer = csv.writer(f)
+            writer.writerow([_column(k, v, units) for k, v in table[0].items()])
+            writer.writerows(list(r.values()) for r in table)
 
 
 def evaluate(config: EvalConfig = EvalConfig(), echo=print) -> list[dict]:
-    """Run the grid, print the table, write results.json, results.csv, episodes.csv and error_vs_time.png."""
+    """Run the grid, print the table, write results.json, results.csv, episodes.csv, error_vs_time.png and torque_vs_time.png."""
     from robot_envs.control import JOINT_CONTROLLERS
 
     from robot_envs.robots import robot_spec
@@ -247,4 +346,5 @@ def evaluate(config: EvalConfig = EvalConfig(), echo=print) -> list[dict]:
             for robot in config.robots for case in config.cases for c in controllers for seed in config.seeds]
     echo(f"evaluate: {len(jobs)} episodes ({len(controllers)} controllers × {len(config.robots)} robots × "
          f"{len(config.cases)} cases × {len(config.seeds)} seeds) on {config.workers} worker(s)")
-    return run_grid(config, jobs, run_episode, summarize, format_table, plot, "error_vs_time.png", echo)
+    return run_grid(config, jobs, run_episode, summarize, format_table, figures, UNITS,
+                    lambda job: (job[2], job[3], job[1]), echo)

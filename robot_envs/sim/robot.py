@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
 
 from robot_envs import urdf
+from robot_envs.sim.bullet import pb
 from robot_envs.sim.world import World
 
 #: PyBullet caps joint speeds at 100 rad/s by default, which a light wrist under a 300 N·m limit reaches

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-import pybullet as pb
 
+from robot_envs.sim.bullet import pb
 from robot_envs.sim.robot import Robot
 from robot_envs.sim.world import World
 

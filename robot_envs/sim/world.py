@@ -7,7 +7,8 @@ import sys
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
+
+from robot_envs.sim.bullet import pb
 
 RENDER_MODES = (None, "rgb_array", "human")
 
