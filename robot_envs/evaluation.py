@@ -205,21 +205,10 @@ def _time_figure(results: list[EpisodeResult], trace: str, ylabel: str, log: boo
         ax.axhline(1e-9, **plot_style.FLOOR_STYLE, label="plot floor 1e-9 (smaller values drawn on it)")
     axes[-1, 0].set_xlabel("t (s)")
     caption = f"{what}: line = mean over seeds {', '.join(map(str, seeds))}, band = min–max over seeds"
-    for (a, b), where in plot_style.coinciding(fig).items():
-        caption += "\n" + _coincidence_note(a, b, where)
+    notes = plot_style.coincidence_notes(fig)
+    caption += ("\n" + notes) if notes else ""
     plot_style.finish(fig, caption, ncol=4)
     return fig
-
-
-def _coincidence_note(a: str, b: str, where: list[str]) -> str:
-    import textwrap
-
-    from robot_envs.plot_style import style
-
-    under, over = sorted((a, b), key=_style_order)  # drawn in this order: `over` on top
-    how = "dashed " if style(over).linestyle != "-" else ""
-    panels = ", ".join(w.replace(" — ", "/") for w in where)
-    return textwrap.fill(f"{under} and {over} agree within 1 % in {panels}: {over} drawn {how}over {under}", 130)
 
 
 def _style_order(label: str):

@@ -23,7 +23,8 @@ class Style(NamedTuple):
 #: Joint-space controllers (JointTracking): the tab10 hues. pi_cascade is dashed: with the default gains its
 #: trajectory can coincide with pid's, and a dashed line over a solid one shows both.
 #: Cartesian controllers and their variants (CartesianTracking): hues of their own; a variant of a controller
-#: keeps its colour and changes the line style.
+#: keeps its colour and changes the line style; clik_weighted and clik_dls, which follow clik_pinv closely
+#: away from singularities, are dashed and dotted.
 STYLES: dict[str, Style] = {
     "pid": Style("#1f77b4", "-"),
     "pi_cascade": Style("#ff7f0e", "--"),
@@ -34,8 +35,8 @@ STYLES: dict[str, Style] = {
     "adaptive": Style("#e377c2", "-"),
     "clik_pinv": Style("#08519c", "-"),
     "clik_pinv:ff_accel": Style("#08519c", "--"),
-    "clik_weighted": Style("#bcbd22", "-"),
-    "clik_dls": Style("#17becf", "-"),
+    "clik_weighted": Style("#bcbd22", "--"),
+    "clik_dls": Style("#17becf", ":"),
     "clik_nullspace": Style("#238b45", "-"),
     "clik_nullspace:manipulability": Style("#238b45", "-"),
     "clik_nullspace:joint_limits": Style("#fd8d3c", "-"),
@@ -49,7 +50,7 @@ REFERENCE_STYLE = {"color": "k", "lw": 0.8}
 FLOOR_STYLE = {"color": "0.45", "lw": 0.8, "linestyle": (0, (1, 2))}
 
 _FALLBACK_COLORS = ("#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#3182bd", "#31a354", "#756bb1", "#636363", "#e6550d")
-_FALLBACK_STYLES = ("-.", (0, (5, 1, 1, 1, 1, 1)))
+_FALLBACK_STYLES = ("-.", (0, (5, 1, 1, 1, 1, 1)))  # the registry uses "-", "--" and ":" only
 _FALLBACK = [Style(c, s) for c in _FALLBACK_COLORS for s in _FALLBACK_STYLES]
 assert not {c for c, _ in STYLES.values()} & set(_FALLBACK_COLORS)
 assert len(set(STYLES.values())) == len(STYLES) - 1  # clik_nullspace and its default objective share one style
@@ -85,8 +86,8 @@ def draw_seeds(ax, traces: list[tuple[list, list]], label: str, log: bool = Fals
 
 
 def coinciding(fig, rtol: float = 0.01) -> dict[tuple[str, str], list[str]]:
-    """Pairs of labels whose lines agree to `rtol` (relative, at every sample) → the titles of the panels
-    where they do: there one line hides the other, which the caption must say."""
+    """Pairs of labels (in drawing order) whose lines agree to `rtol` (relative, at every sample) → the titles
+    of the panels where they do: there the later line hides the earlier, which the caption must say."""
     found: dict[tuple[str, str], list[str]] = {}
     for ax in fig.axes:
         lines = [ln for ln in ax.get_lines() if not ln.get_label().startswith("_")]
@@ -94,8 +95,20 @@ def coinciding(fig, rtol: float = 0.01) -> dict[tuple[str, str], list[str]]:
             for b in lines[i + 1:]:
                 ya, yb = np.asarray(a.get_ydata(), float), np.asarray(b.get_ydata(), float)
                 if ya.shape == yb.shape and len(ya) > 2 and np.allclose(ya, yb, rtol=rtol, atol=0.0, equal_nan=True):
-                    found.setdefault(tuple(sorted((a.get_label(), b.get_label()))), []).append(ax.get_title())
+                    found.setdefault((a.get_label(), b.get_label()), []).append(ax.get_title())
     return found
+
+
+def coincidence_notes(fig, width: int = 130) -> str:
+    """Caption lines naming every pair of lines that hide one another, where, and how they are told apart."""
+    import textwrap
+
+    notes = []
+    for (under, over), where in coinciding(fig).items():
+        how = {"-": "", "--": "dashed ", ":": "dotted "}.get(style(over).linestyle, "")
+        panels = ", ".join(w.replace(" — ", "/") for w in where)
+        notes.append(textwrap.fill(f"{under} and {over} agree within 1 % in {panels}: {over} drawn {how}over {under}", width))
+    return "\n".join(notes)
 
 
 def finish(fig, caption: str, ncol: int = 5) -> None:
@@ -109,7 +122,8 @@ def finish(fig, caption: str, ncol: int = 5) -> None:
                 handles.setdefault(label, artist)
     order = list(STYLES)
     labels = sorted(handles, key=lambda k: (order.index(k) if k in order else len(order), k))
-    height = fig.get_size_inches()[1]
+    width, height = fig.get_size_inches()
+    ncol = min(ncol, max(1, int(width / 2.4)))
     caption_lines = caption.count("\n") + 1
     legend_top = 0.12 + 0.17 * caption_lines  # inches below the figure's top edge
     fig.text(0.5, 1 - 0.08 / height, caption, ha="center", va="top", fontsize=8.5)

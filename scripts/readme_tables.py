@@ -27,7 +27,7 @@ def _fmt(x: float, digits: int = 3) -> str:
 
 
 def results_table(rows) -> str:
-    out = ["| robot | case | controller | RMS error (rad) | ± 95 % | max error (rad) | τ RMS (N·m) | τ TV (N·m) | settle (s) | unstable |",
+    out = ["| robot | case | controller | RMS error (rad) | ± 95 % (rad) | max error (rad) | τ RMS (N·m) | τ TV (N·m) | settle (s) | unstable (episodes) |",
            "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r['robot']} | {r['case']} | `{r['controller']}` | {_fmt(r['rms_error'])} | {_fmt(r['rms_error_ci95'], 2)} | "
@@ -73,15 +73,15 @@ def bench_table(runs) -> str:
     return "\n".join(lines)
 
 
-CARTESIAN_COLUMNS = [("rms_position", "RMS pos (m)"), ("rms_orientation", "RMS ori (rad)"), ("min_manipulability", "min w"),
-                     ("min_limit_margin", "min margin"), ("max_collision_steps", "contact steps (max)"),
+CARTESIAN_COLUMNS = [("rms_position", "RMS pos (m)"), ("rms_orientation", "RMS ori (rad)"), ("min_manipulability", "min w (m³)"),
+                     ("min_limit_margin", "min margin (–)"), ("max_collision_steps", "contact (env steps, max)"),
                      ("max_cyclic_drift", "drift / lap (rad, max)"), ("final_drift", "last lap's drift (rad)"),
                      ("max_settle_time", "settle (s, max)"),
-                     ("worst_max_speed_ratio", "max ǀq̇ǀ/limit"), ("torque_tv", "τ TV (N·m/step)")]
+                     ("worst_max_speed_ratio", "max ǀq̇ǀ/limit (–)"), ("torque_tv", "τ TV (N·m/env step)")]
 
 
 def cartesian_results_table(rows) -> str:
-    out = ["| robot | case | controller | " + " | ".join(c[1] for c in CARTESIAN_COLUMNS) + " | unstable |",
+    out = ["| robot | case | controller | " + " | ".join(c[1] for c in CARTESIAN_COLUMNS) + " | unstable (episodes) |",
            "|---|---|---|" + "---|" * len(CARTESIAN_COLUMNS) + "---|"]
     for r in rows:
         cells = []
@@ -95,9 +95,15 @@ def cartesian_results_table(rows) -> str:
     return "\n".join(out)
 
 
+def _key(column: str) -> str:
+    """The key of a CSV column: its name without the unit, "min_manipulability (m³)" → "min_manipulability"."""
+    return column.split(" (")[0]
+
+
 def _episodes(path):
     out = {}
-    for e in csv.DictReader(open(path)):
+    for row in csv.DictReader(open(path, encoding="utf-8")):
+        e = {_key(k): v for k, v in row.items()}
         out[(e["robot"], e["case"], e["controller"], int(e["seed"]))] = e
     return out
 
