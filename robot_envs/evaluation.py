@@ -12,7 +12,8 @@ Each (controller, robot, case) row reports the mean over seeds and a 95 % t-inte
 Units: in the printed table's headers, in every CSV column name ("rms_error (rad)"), and in results.json's
 "units" map (its keys stay bare: rms_error, rms_error_ci95, ...).
 Figures: error_vs_time.png (RMS over joints of q̄ − q, the quantity whose RMS over the window the table
-reports) and torque_vs_time.png (RMS over joints of τ, likewise for τ RMS); every seed as a mean line and
+reports) and torque_vs_time.png (RMS over joints of τ, likewise for τ RMS; τ TV per env step, whose sum over
+the window is τ TV); every seed as a mean line and
 a min–max band, the scoring window shaded, one colour and line style per controller (robot_envs.plot_style).
 """
 
@@ -75,6 +76,7 @@ class EpisodeResult:
     trace_t: list = field(default_factory=list, repr=False)
     trace_error: list = field(default_factory=list, repr=False)
     trace_torque: list = field(default_factory=list, repr=False)
+    trace_torque_tv: list = field(default_factory=list, repr=False)  # per env step: its sum over the window is torque_tv
 
 
 def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, episode_seconds: float,
@@ -91,13 +93,14 @@ def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, 
     try:
         env.reset(seed=seed, options=spec["options"])
         zero = np.zeros(env.action_space.shape, dtype=np.float32)
-        times, errors, torques, tv = [], [], [], 0.0
+        times, errors, torques, variation, tv = [], [], [], [], 0.0
         start = time.perf_counter()
         while True:
             _, _, terminated, truncated, info = env.step(zero)
             times.append(info["time"])
             errors.append(info["tracking_error"])
             torques.append(info["torque"])
+            variation.append(info["torque_variation"])
             if info["time"] > window:
                 tv += info["torque_variation"]
             if terminated or truncated:
@@ -120,7 +123,7 @@ def run_episode(env_id: str, controller: str, robot: str, case: str, seed: int, 
         torque_tv=float(tv), settle_time=settle, seconds=seconds, unstable=unstable,
         # Per sample, the RMS over joints: its RMS over the window is the table's rms_error (torque_rms).
         trace_t=t.tolist(), trace_error=np.sqrt(np.mean(err**2, axis=1)).tolist(),
-        trace_torque=np.sqrt(np.mean(tau**2, axis=1)).tolist(),
+        trace_torque=np.sqrt(np.mean(tau**2, axis=1)).tolist(), trace_torque_tv=variation,
     )
 
 
@@ -174,8 +177,9 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def _time_figure(results: list[EpisodeResult], trace: str, ylabel: str, log: bool, what: str):
-    """One panel per (robot, case), every controller's `trace` over time (mean and min–max over seeds)."""
+def _time_figure(results: list[EpisodeResult], columns: list[tuple[str, str, bool]], what: str):
+    """One row per (robot, case), one column per (trace, y label, log scale): every controller's trace over
+    time (mean and min–max over seeds)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -184,30 +188,32 @@ def _time_figure(results: list[EpisodeResult], trace: str, ylabel: str, log: boo
     from robot_envs import plot_style
 
     panels = sorted({(r.robot, r.case) for r in results}, key=lambda k: (k[0], list(CASES).index(k[1])))
-    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 3.0 * len(panels) + 1.6), squeeze=False)
+    fig, axes = plt.subplots(len(panels), len(columns), figsize=(9 * len(columns), 3.0 * len(panels) + 1.6), squeeze=False)
     seeds = sorted({r.seed for r in results})
     floor = []
-    for ax, (robot, case) in zip(axes[:, 0], panels):
+    for row, (robot, case) in enumerate(panels):
         group = [r for r in results if (r.robot, r.case) == (robot, case)]
-        for controller in sorted({r.controller for r in group}, key=_style_order):
-            traces = [(r.trace_t, getattr(r, trace)) for r in group if r.controller == controller]
-            if plot_style.draw_seeds(ax, traces, controller, log=log) and ax not in floor:
-                floor.append(ax)
-        window = CASES[case]["window"]
-        if window > 0:
-            end = max(r.trace_t[-1] for r in group if r.trace_t)
-            ax.axvspan(window * end, end, color="0.85", alpha=0.5, lw=0, zorder=0,
-                       label=f"scoring window (last {(1 - window) * end:g} s)")
-        ax.set_title(f"{robot} — {case}", fontsize=10)
-        ax.set_ylabel(ylabel)
-        ax.grid(True, which="both", alpha=0.3)
+        for ax, (trace, ylabel, log) in zip(axes[row], columns):
+            for controller in sorted({r.controller for r in group}, key=_style_order):
+                traces = [(r.trace_t, getattr(r, trace)) for r in group if r.controller == controller]
+                if plot_style.draw_seeds(ax, traces, controller, log=log) and ax not in floor:
+                    floor.append(ax)
+            window = CASES[case]["window"]
+            if window > 0:
+                end = max(r.trace_t[-1] for r in group if r.trace_t)
+                ax.axvspan(window * end, end, color="0.85", alpha=0.5, lw=0, zorder=0,
+                           label=f"scoring window (last {(1 - window) * end:g} s)")
+            ax.set_title(f"{robot} — {case}", fontsize=10)
+            ax.set_ylabel(ylabel)
+            ax.grid(True, which="both", alpha=0.3)
     for ax in floor:
         ax.axhline(1e-9, **plot_style.FLOOR_STYLE, label="plot floor 1e-9 (smaller values drawn on it)")
-    axes[-1, 0].set_xlabel("t (s)")
+    for ax in axes[-1]:
+        ax.set_xlabel("t (s)")
     caption = f"{what}: line = mean over seeds {', '.join(map(str, seeds))}, band = min–max over seeds"
-    notes = plot_style.coincidence_notes(fig)
+    notes = plot_style.coincidence_notes(fig, width=130 * len(columns))
     caption += ("\n" + notes) if notes else ""
-    plot_style.finish(fig, caption, ncol=4)
+    plot_style.finish(fig, caption, ncol=4 * len(columns))
     return fig
 
 
@@ -220,12 +226,14 @@ def _style_order(label: str):
 
 def error_figure(results: list[EpisodeResult]):
     """error_vs_time.png: RMS over joints of the tracking error q̄ − q (rad), log scale."""
-    return _time_figure(results, "trace_error", "RMS over joints of q̄ − q (rad)", True, "JointTracking tracking error")
+    return _time_figure(results, [("trace_error", "RMS over joints of q̄ − q (rad)", True)], "JointTracking tracking error")
 
 
 def torque_figure(results: list[EpisodeResult]):
-    """torque_vs_time.png: RMS over joints of the applied torque τ (N·m)."""
-    return _time_figure(results, "trace_torque", "RMS over joints of τ (N·m)", False, "JointTracking applied torque")
+    """torque_vs_time.png: RMS over joints of the applied τ (N·m; its RMS over the window is the table's τ RMS)
+    and τ's total variation per env step (N·m; its sum over the window is the table's τ TV: chattering)."""
+    return _time_figure(results, [("trace_torque", "RMS over joints of τ (N·m)", False),
+                                  ("trace_torque_tv", "τ TV per env step, Σ|Δτ| (N·m)", True)], "JointTracking applied torque")
 
 
 def figures(results: list[EpisodeResult]) -> dict:

@@ -106,7 +106,7 @@ def coincidence_notes(fig, width: int = 130) -> str:
     notes = []
     for (under, over), where in coinciding(fig).items():
         how = {"-": "", "--": "dashed ", ":": "dotted "}.get(style(over).linestyle, "")
-        panels = ", ".join(w.replace(" — ", "/") for w in where)
+        panels = ", ".join(dict.fromkeys(w.replace(" — ", "/") for w in where))  # a title once, if two columns share it
         notes.append(textwrap.fill(f"{under} and {over} agree within 1 % in {panels}: {over} drawn {how}over {under}", width))
     return "\n".join(notes)
 

@@ -144,7 +144,7 @@ def test_every_line_drawn_is_in_the_legend_and_every_controller_keeps_its_style(
                 if label in plot_style.STYLES:
                     got = (to_hex(line.get_color()), line.get_linestyle())
                     want = plot_style.STYLES[label]
-                    assert got == (want.color, {"-": "-", "--": "--", ":": ":"}[want.linestyle]), (name, label)
+                    assert got == tuple(want), (name, label)
                     assert seen.setdefault(label, got) == got, f"{label} changes style in {name}"
                     styles_here[label] = got
                     drawn.setdefault(name, set()).add((ax.get_title(), label))
@@ -172,6 +172,7 @@ def test_error_plot_draws_what_the_table_reports_over_every_seed(joint_results):
         inside = t > joint.CASES[r.case]["window"] * t[-1]
         assert np.sqrt(np.mean(e[inside] ** 2)) == pytest.approx(r.rms_error, rel=1e-9)
         assert np.sqrt(np.mean(tau[inside] ** 2)) == pytest.approx(r.torque_rms, rel=1e-9)
+        assert np.sum(np.array(r.trace_torque_tv)[inside]) == pytest.approx(r.torque_tv, rel=1e-9)
     nominal = axes["panda — nominal"]
     ct = [r for r in joint_results if (r.case, r.controller) == ("nominal", "computed_torque")]
     line = next(ln for ln in nominal.get_lines() if ln.get_label() == "computed_torque")
