@@ -289,7 +289,7 @@ def figure(results: list[CartesianEpisode]):
         axes[-1, col].set_xlabel("t (s)")
     for ax in floor:
         ax.axhline(1e-9, **plot_style.FLOOR_STYLE, label="plot floor 1e-9 (smaller values drawn on it)")
-    caption = f"CartesianTracking: line = mean over seeds {', '.join(map(str, seeds))}, band = min–max over seeds"
+    caption = f"CartesianTracking: {plot_style.seeds_caption(seeds)}"
     notes = plot_style.coincidence_notes(fig, width=int(18 * 7 * len(robots)))
     plot_style.finish(fig, caption + ("\n" + notes if notes else ""), ncol=5)
     return fig

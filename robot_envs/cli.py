@@ -121,7 +121,9 @@ def _gains(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="robot-envs", description="robot_envs: arm environments with classical baselines")
+    parser = argparse.ArgumentParser(prog="robot-envs", description="robot_envs: arm environments with classical baselines",
+                                     epilog="Progress goes to stderr: a bar with ETA on a terminal, one line per finished group "
+                                            "otherwise; ROBOT_ENVS_PROGRESS=bar|lines|off forces a mode.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     ev = sub.add_parser("evaluate", help="run every baseline on every registered env; table, JSON, CSV, plots under runs/")

@@ -210,7 +210,7 @@ def _time_figure(results: list[EpisodeResult], columns: list[tuple[str, str, boo
         ax.axhline(1e-9, **plot_style.FLOOR_STYLE, label="plot floor 1e-9 (smaller values drawn on it)")
     for ax in axes[-1]:
         ax.set_xlabel("t (s)")
-    caption = f"{what}: line = mean over seeds {', '.join(map(str, seeds))}, band = min–max over seeds"
+    caption = f"{what}: {plot_style.seeds_caption(seeds)}"
     notes = plot_style.coincidence_notes(fig, width=130 * len(columns))
     caption += ("\n" + notes) if notes else ""
     plot_style.finish(fig, caption, ncol=4 * len(columns))

@@ -85,6 +85,14 @@ def draw_seeds(ax, traces: list[tuple[list, list]], label: str, log: bool = Fals
     return clipped
 
 
+def seeds_caption(seeds) -> str:
+    """How the figure shows its seeds, for the caption."""
+    seeds = sorted(seeds)
+    if len(seeds) == 1:
+        return f"seed {seeds[0]}"
+    return f"line = mean over seeds {', '.join(map(str, seeds))}, band = min–max over seeds"
+
+
 def coinciding(fig, rtol: float = 0.01) -> dict[tuple[str, str], list[str]]:
     """Pairs of labels (in drawing order) whose lines agree to `rtol` (relative, at every sample) → the titles
     of the panels where they do: there the later line hides the earlier, which the caption must say."""
