@@ -7,7 +7,7 @@ from gymnasium.envs.registration import register
 
 __version__ = "0.1.0"
 
-register(id="robot_envs/JointTracking-v0", entry_point="robot_envs.envs.joint_tracking:JointTrackingEnv")
-register(id="robot_envs/CartesianTracking-v0", entry_point="robot_envs.envs.cartesian_tracking:CartesianTrackingEnv")
+register(id="robot_envs/JointTracking-v0", entry_point="robot_envs.envs.joint_tracking:entry_point")
+register(id="robot_envs/CartesianTracking-v0", entry_point="robot_envs.envs.cartesian_tracking:entry_point")
 
 ENV_IDS = ("robot_envs/JointTracking-v0", "robot_envs/CartesianTracking-v0")

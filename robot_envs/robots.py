@@ -70,7 +70,7 @@ def example_robot_data_root() -> str | None:
 def _ur5_urdf() -> str:
     root = example_robot_data_root()
     if root is None:
-        raise ValueError("robot 'ur5' needs the optional extra: pip install 'robot-envs[robots]' (example-robot-data)")
+        raise ValueError("robot 'ur5' needs the optional extra 'robots' (example-robot-data): from the repository root, pip install -e '.[robots]'")
     tree = urdf.parse(os.path.join(root, "ur_description", "urdf", "ur5_robot.urdf"))
     for mesh in tree.getroot().iter("mesh"):
         name = mesh.get("filename").replace("package://example-robot-data/robots/", root + "/")

@@ -1,18 +1,68 @@
-"""What every arm environment shares: the plant and its uncertainties, the rates, the action check, the torque
-log of a step, divergence, rendering. Each task keeps its own inner loop (the hot path of every env step)."""
+"""What every arm environment shares: the plant and its uncertainties, the rates, the argument and action checks,
+the torque log of a step, divergence, rendering the task. Each task keeps its own inner loop (the hot path of every
+env step)."""
 
 from __future__ import annotations
+
+import inspect
+import numbers
 
 import gymnasium as gym
 import numpy as np
 
 from robot_envs.control import per_joint
 from robot_envs.envs.plant import make_plant
-from robot_envs.sim import World, WorldConfig
-from robot_envs.sim.world import display_available
+from robot_envs.sim import VisualFloor, VisualFrame, VisualSpheres, World, WorldConfig, body_bounds, fit_camera
+from robot_envs.sim.world import FRAME_SIZE, display_available
 
 #: Joint speed beyond this multiple of the URDF velocity limit counts as divergence.
 DIVERGENCE_SPEED_FACTOR = 20.0
+#: What a rendered frame shows of the task, as visual-only spheres: name -> (radius m, RGB). The actual end-effector
+#: position (yellow), the desired one (green, with the desired frame's red/green/blue axes sticking out of the
+#: yellow sphere while tracking is good; PyBullet's TINY renderer draws no transparency), and the desired path
+#: (magenta dots). Colours apart from the floor's blue, the obstacle's red and the iiwa's orange and blue.
+MARKERS = {"actual": (0.022, (1.0, 0.85, 0.0)), "desired": (0.014, (0.1, 0.8, 0.2)), "path": (0.007, (0.85, 0.1, 0.75))}
+PATH_MARKERS = 72
+
+
+def check_numeric_arguments(init, arguments: dict) -> None:
+    """Check the types of an env's numeric arguments before any arithmetic on them: every parameter of `init`
+    annotated float or int (or "... | None") must be a real number (an integer for int), never a bool or a string;
+    an unannotated one with a numeric default (a per-joint value) must be numbers. A TypeError names the argument,
+    the type expected and the value given."""
+    for name, parameter in inspect.signature(init).parameters.items():
+        if name not in arguments:
+            continue
+        value, annotation, default = arguments[name], str(parameter.annotation), parameter.default
+        optional = annotation.endswith("| None")
+        kind = annotation.removesuffix("| None").strip()
+        if optional and value is None:
+            continue
+        if kind == "int":
+            ok, expected = isinstance(value, numbers.Integral) and not isinstance(value, bool), "an integer (int)"
+        elif kind == "float":
+            ok, expected = isinstance(value, numbers.Real) and not isinstance(value, bool), "a number (float)"
+        elif parameter.annotation is inspect.Parameter.empty and type(default) in (int, float):
+            ok, expected = np.asarray(value).dtype.kind in "iuf", "a number or a sequence of numbers, one per joint"
+        else:
+            continue
+        if not ok:
+            none = " or None" if optional else ""
+            raise TypeError(f"{name} must be {expected}{none}, got {type(value).__name__} {value!r}")
+
+
+def registration_entry_point(env_class):
+    """The creator `gymnasium.make` calls for env_class. Its metadata lists "human" even where no display exists,
+    so that make hands render_mode="human" to the env — whose error names the missing display and the choices —
+    instead of wrapping an rgb_array env in gymnasium's HumanRendering, which fails first on "pygame is not
+    installed" and would need a display anyway."""
+
+    def make(**kwargs):
+        return env_class(**kwargs)
+
+    make.metadata = {**env_class.metadata, "render_modes": ["rgb_array", "human"]}
+    make.__doc__ = f"Make a {env_class.__name__} (see its docstring)."
+    return make
 
 
 class ArmEnv(gym.Env):
@@ -67,6 +117,9 @@ class ArmEnv(gym.Env):
         self._vel_bound = DIVERGENCE_SPEED_FACTOR * self.robot.limits.velocity
         self._applied = np.zeros((self.frame_skip + 1, n))
         self._tau_prev = None
+        self._step_count, self._unstable = 0, False
+        self._framed_bodies = [self.robot.body]
+        self._make_view()
 
     @property
     def noisy(self) -> bool:
@@ -111,10 +164,75 @@ class ArmEnv(gym.Env):
         """Non-finite state, or a joint speed beyond DIVERGENCE_SPEED_FACTOR × its URDF limit."""
         return not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.abs(qd) <= self._vel_bound))
 
+    # -- episode and lifetime checks ----------------------------------------------------------------------
+    def _check_open(self) -> None:
+        if self.world is None:
+            raise RuntimeError(f"this {type(self).__name__} is closed (close() released its simulator); make a new env")
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._check_open()
+        self._view_stale = True
+        return super().reset(seed=seed, options=options)
+
+    def _started(self) -> bool:
+        """Whether reset() has made an episode."""
+        raise NotImplementedError
+
+    def _begin_step(self, action) -> np.ndarray:
+        """What every step checks first (the env is open, reset, its episode not over); returns the checked action."""
+        self._check_open()
+        if not self._started():
+            raise RuntimeError("call reset() before step()")
+        if self._step_count >= self.episode_steps or self._unstable:
+            raise RuntimeError("the episode has ended (truncated); call reset() before step()")
+        return self._check_action(action)
+
+    # -- rendering the task --------------------------------------------------------------------------------
+    def _make_view(self) -> None:
+        """The rendered scene's visual-only bodies: a floor and the MARKERS. Made before the env saves its initial
+        state (restoreState needs the same bodies), and only when the env renders: none weigh on an unrendered step."""
+        self._view, self._view_stale = None, True
+        if self.render_mode is None:
+            return
+        w = self.world
+        self._view = {"floor": VisualFloor(w), "frame": VisualFrame(w),
+                      **{name: VisualSpheres(w, PATH_MARKERS if name == "path" else 1, radius, (*rgb, 1.0)) for name, (radius, rgb) in MARKERS.items()}}
+
+    def _desired_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """The desired end-effector pose (p̄ in m, R̄) at the current time, for the rendered markers."""
+        raise NotImplementedError
+
+    def _task_path(self) -> np.ndarray:
+        """Points (at most PATH_MARKERS × 3, m) along the desired end-effector path, as shown now."""
+        raise NotImplementedError
+
+    def _task_extent(self) -> np.ndarray:
+        """Points (k × 3, m) the camera frames besides the bodies: where the desired path goes in the episode."""
+        return self._task_path()
+
+    def _draw(self) -> None:
+        """Move the markers to the current time; after a reset, first fit the camera to the arm (its links'
+        bounding boxes as posed at the start), the other framed bodies and the task's extent."""
+        view = self._view
+        if self._view_stale:
+            points = [self._task_extent()] + [body_bounds(self.world, body) for body in self._framed_bodies]
+            self.world.camera = fit_camera(np.vstack(points), FRAME_SIZE[0] / FRAME_SIZE[1])
+            self._view_stale = False
+        view["path"].place(self._task_path())
+        p, R = self._desired_pose()
+        view["desired"].place(p)
+        view["frame"].place(p, R)
+        view["actual"].place(self.robot.link_pose(self.robot_spec.ee_frame)[0])
+
     def render(self):
-        if self.render_mode == "rgb_array":
-            return self.world.render()
-        return None
+        """rgb_array: a FRAME_SIZE frame of the arm, the floor and the task's markers (after reset). human: the
+        markers moved in PyBullet's GUI; returns None. Without a render mode: None."""
+        self._check_open()
+        if self._view is None:
+            return None
+        if self._started():
+            self._draw()
+        return self.world.render() if self.render_mode == "rgb_array" else None
 
     def close(self):
         if getattr(self, "world", None) is not None:

@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from robot_envs.cartesian_paths import PATHS, PathConfig, make_path
 from robot_envs.control import CARTESIAN_CONTROLLERS, CartesianReference, JointState, build_config, make_controller
-from robot_envs.envs.base import ArmEnv
+from robot_envs.envs.base import PATH_MARKERS, ArmEnv, check_numeric_arguments, registration_entry_point
 from robot_envs.model.kinematics import joint_limit_margin, manipulability, pose_error
 from robot_envs.sim import Sphere
 
@@ -95,6 +95,13 @@ class CartesianTrackingEnv(ArmEnv):
     qualifies are redrawn (a RuntimeError after 20 draws, or when no draw is reachable). The plain clik_pinv therefore drives its elbow
     into the sphere; contacts are physical (the sphere pushes back) and reported in `info`.
 
+    ## Rendering
+    render_mode="rgb_array" gives 480×360 frames of the arm on a checkered floor with the task drawn as
+    visual-only bodies (no collision, no effect on the physics): the desired path (magenta dots, one lap), the
+    desired pose (green sphere with the frame's red/green/blue axes), the end effector (yellow sphere) and the
+    obstacle (red; a real body). The camera is fitted at the first render after each reset to the arm, the path and
+    the obstacle.
+
     ## Episode End
     Truncation after `cycles` laps (cycles / frequency seconds), or with `info["unstable"] = True` when the state
     turns non-finite or a joint speed exceeds 20× its URDF limit (the observation then stays finite). Never terminated.
@@ -125,7 +132,7 @@ class CartesianTrackingEnv(ArmEnv):
     | payload_mass, model_mass_error, viscous_friction, coulomb_friction, torque_noise_std, encoder_noise_std, velocity_noise_std | 0 | as in JointTracking-v0 |
     | position_scale, orientation_scale | 0.01, 0.1 | reward: the errors (m, rad) that cost 1 per step |
     | action_weight, collision_penalty, unstable_penalty | 1e-3, 1.0, 100.0 | reward terms |
-    | render_mode | None | None, "rgb_array", "human" |
+    | render_mode | None | None, "rgb_array" (frames of the arm and the task, see Rendering), "human" (PyBullet GUI; needs a display) |
 
     ## Version History
     v0: first version.
@@ -161,6 +168,7 @@ class CartesianTrackingEnv(ArmEnv):
         unstable_penalty: float = 100.0,
         render_mode: str | None = None,
     ):
+        check_numeric_arguments(CartesianTrackingEnv.__init__, locals())
         if path not in PATHS:
             raise ValueError(f"unknown path '{path}'; choose one of: {', '.join(PATHS)}")
         extra = dict(path_kwargs or {})
@@ -219,13 +227,13 @@ class CartesianTrackingEnv(ArmEnv):
             vmax = self.robot.limits.velocity
             self._action_scale = self.residual_scale * np.where(np.isfinite(vmax), vmax, 1.0)
         self.obstacle = Sphere(self.world, (0.0, 0.0, -10.0), obstacle_radius) if obstacle else None
+        if self.obstacle is not None:
+            self._framed_bodies.append(self.obstacle.body)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(2 * n + 38,), dtype=np.float32)
         self._initial_state = self.world.save_state()
         self.path = None
         self.path_reachable = None
-        self._step_count = 0
-        self._unstable = False
         p_home, R_home = self.plant_model.forward_kinematics(self.model.home)
         self._home_pose = (p_home, R_home)
         self._quat_ref = pin.Quaternion(R_home).coeffs().copy()
@@ -388,11 +396,7 @@ class CartesianTrackingEnv(ArmEnv):
 
     # -- step ---------------------------------------------------------------------------------------
     def step(self, action):
-        if self.path is None:
-            raise RuntimeError("call reset() before step()")
-        if self._step_count >= self.episode_steps or self._unstable:
-            raise RuntimeError("the episode has ended (truncated); call reset() before step()")
-        action = self._check_action(action)
+        action = self._begin_step(action)
         ctrl, n, dt = self.controller, self.n, self.physics_dt
         if ctrl is None:
             command = action * self._action_scale
@@ -445,9 +449,23 @@ class CartesianTrackingEnv(ArmEnv):
         truncated = unstable or self._step_count >= self.episode_steps
         info.update({"collision": contact, "torque": self._tau_prev.copy(), "torque_variation": tv, "saturation": saturation,
                      "time": self._step_count * self.control_dt, "unstable": unstable}, **self._diagnostics())
+        if self.render_mode == "human":
+            self.render()
         return obs, float(reward), False, truncated, info
 
     # -- helpers ------------------------------------------------------------------------------------
+    def _started(self) -> bool:
+        return self.path is not None
+
+    def _desired_pose(self):
+        k = min(self._step_count * self.frame_skip, len(self._ref_p) - 1)
+        return self._ref_p[k], self._ref_R[k]
+
+    def _task_path(self):
+        """One lap of p̄(t) (the path repeats every lap), PATH_MARKERS points."""
+        lap = int(round(self.path_config.lap_seconds / self.physics_dt))
+        return self._ref_p[np.linspace(0, lap, PATH_MARKERS, endpoint=False).round().astype(int)]
+
     def _observe(self, q, qd, k):
         """Observation and the pose part of info at physics sample k (true state; measured = noisy copy)."""
         qm, qdm = self._measured(q, qd)
@@ -471,3 +489,6 @@ class CartesianTrackingEnv(ArmEnv):
         """{"controller": the controller's diagnostics}, where it keeps any."""
         diagnostics = getattr(self.controller, "diagnostics", None)
         return {} if diagnostics is None else {"controller": dict(diagnostics)}
+
+
+entry_point = registration_entry_point(CartesianTrackingEnv)

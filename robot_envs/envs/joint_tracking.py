@@ -8,10 +8,12 @@ import numpy as np
 from gymnasium import spaces
 
 from robot_envs.control import JointReference, JointState, build_config, make_controller, per_joint
-from robot_envs.envs.base import ArmEnv
+from robot_envs.envs.base import PATH_MARKERS, ArmEnv, check_numeric_arguments, registration_entry_point
 from robot_envs.trajectories import TRAJECTORIES, TrajectoryConfig, make_trajectory
 
 OBS_BLOCKS = ("q", "qd", "q_ref", "qd_ref", "qdd_ref", "error")
+#: A rendered frame shows the desired end-effector path this far ahead (s).
+PATH_PREVIEW_SECONDS = 2.0
 
 
 class JointTrackingEnv(ArmEnv):
@@ -55,7 +57,11 @@ class JointTrackingEnv(ArmEnv):
 
     ## Scene
     The arm alone: no ground plane, and PyBullet's default of no self-collision; URDF joint limits are
-    enforced by PyBullet (the references stay 0.1 rad inside them).
+    enforced by PyBullet (the references stay 0.1 rad inside them). A rendered frame (render_mode="rgb_array",
+    480×360) adds visual-only bodies that the physics never sees: a checkered floor, the end effector (yellow
+    sphere), its desired position FK(q̄(t)) (green, with the desired frame's axes) and the desired end-effector
+    path of the next 2 s (magenta dots); the camera is fitted, at the first render after each reset, to the arm,
+    and to the whole episode's desired end-effector path.
 
     ## Episode End
     Truncation after `episode_seconds`; truncation with `info["unstable"] = True` when the state becomes
@@ -91,7 +97,7 @@ class JointTrackingEnv(ArmEnv):
     | error_weight, error_scale | 1.0, 0.01 | reward: weight of the RMS tracking error, and the error (rad) that costs `error_weight` |
     | action_weight | 1e-3 | reward: weight of ‖a‖²/n |
     | unstable_penalty | 100.0 | reward of a step that ends unstable is −unstable_penalty |
-    | render_mode | None | None, "rgb_array", or "human" (PyBullet GUI; needs a display; one per process) |
+    | render_mode | None | None, "rgb_array" (a 480×360 frame of the arm and the task from `render()`), or "human" (PyBullet GUI; needs a display; one per process) |
 
     ## Version History
     v0: first version.
@@ -121,6 +127,7 @@ class JointTrackingEnv(ArmEnv):
         unstable_penalty: float = 100.0,
         render_mode: str | None = None,
     ):
+        check_numeric_arguments(JointTrackingEnv.__init__, locals())
         if trajectory not in TRAJECTORIES:
             raise ValueError(f"unknown trajectory '{trajectory}'; choose one of: {', '.join(TRAJECTORIES)}")
         if not error_weight >= 0:
@@ -141,8 +148,6 @@ class JointTrackingEnv(ArmEnv):
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(6 * n,), dtype=np.float32)
         self._initial_state = self.world.save_state()
         self.trajectory = None
-        self._step_count = 0
-        self._unstable = False
 
     # -- gym API ---------------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -177,11 +182,7 @@ class JointTrackingEnv(ArmEnv):
         return obs, {"tracking_error": self._ref_q[0] - q, "time": 0.0}
 
     def step(self, action):
-        if self.trajectory is None:
-            raise RuntimeError("call reset() before step()")
-        if self._step_count >= self.episode_steps or self._unstable:
-            raise RuntimeError("the episode has ended (truncated); call reset() before step()")
-        action = self._check_action(action)
+        action = self._begin_step(action)
         if self.controller is None:
             command = action * self.effort
         else:
@@ -237,11 +238,36 @@ class JointTrackingEnv(ArmEnv):
         truncated = unstable or self._step_count >= self.episode_steps
         info = {"tracking_error": error, "torque": tau_prev.copy(), "torque_variation": tv, "saturation": saturation,
                 "time": self._step_count * self.control_dt, "unstable": unstable}
+        if self.render_mode == "human":
+            self.render()
         return obs, float(reward), False, truncated, info
 
     # -- helpers ---------------------------------------------------------------------------------
+    def _started(self) -> bool:
+        return self.trajectory is not None
+
+    def _desired_pose(self):
+        return self.plant_model.forward_kinematics(self._ref_q[min(self._step_count * self.frame_skip, len(self._ref_q) - 1)])
+
+    def _ee_path(self, start: int, stop: int, count: int) -> np.ndarray:
+        """The end effector's desired positions FK(q̄) at `count` physics samples from `start` to `stop`."""
+        stop = min(stop, len(self._ref_q) - 1)
+        return np.array([self.plant_model.forward_kinematics(self._ref_q[k])[0]
+                         for k in np.linspace(start, stop, count).round().astype(int)])
+
+    def _task_path(self):
+        """Where q̄ takes the end effector in the next PATH_PREVIEW_SECONDS (the whole episode is a tangle)."""
+        k = self._step_count * self.frame_skip
+        return self._ee_path(k, k + int(round(PATH_PREVIEW_SECONDS / self.physics_dt)), PATH_MARKERS)
+
+    def _task_extent(self):
+        return self._ee_path(0, len(self._ref_q) - 1, 4 * PATH_MARKERS)
+
     def _observation(self, q, qd, k):
         qm, qdm = self._measured(q, qd)
         obs = np.concatenate([qm, qdm, self._ref_q[k], self._ref_qd[k], self._ref_qdd[k], self._ref_q[k] - qm]).astype(np.float32)
         self._last_obs = obs
         return obs
+
+
+entry_point = registration_entry_point(JointTrackingEnv)

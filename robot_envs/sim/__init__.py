@@ -1,7 +1,8 @@
 """Simulation layer: the only place PyBullet is called. Every call names its client; none uses the global one."""
 
 from robot_envs.sim.robot import Robot, RobotLimits
-from robot_envs.sim.scene import Sphere
-from robot_envs.sim.world import World, WorldConfig
+from robot_envs.sim.scene import Sphere, VisualFloor, VisualFrame, VisualSpheres, body_bounds
+from robot_envs.sim.world import Camera, World, WorldConfig, fit_camera
 
-__all__ = ["World", "WorldConfig", "Robot", "RobotLimits", "Sphere"]
+__all__ = ["World", "WorldConfig", "Camera", "fit_camera", "Robot", "RobotLimits", "Sphere", "VisualFloor", "VisualFrame",
+           "VisualSpheres", "body_bounds"]

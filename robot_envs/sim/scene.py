@@ -1,9 +1,18 @@
-"""Static scene objects in a World, and contact/distance queries against a Robot."""
+"""Static scene objects in a World, and contact/distance queries against a Robot; visual-only bodies for rendering.
+
+A visual-only body has no collision shape and no mass: the physics never sees it (the envs test that a rendered
+episode is bit-for-bit the unrendered one). PyBullet's saveState/restoreState need the same bodies at both ends,
+so an env makes its visual bodies before it saves its initial state, and only when it renders.
+"""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pybullet as pb
+import pybullet_data
+from scipy.spatial.transform import Rotation
 
 from robot_envs.sim.robot import Robot
 from robot_envs.sim.world import World
@@ -36,3 +45,71 @@ class Sphere:
         current configuration (m; < 0: penetration; max_distance if nothing is closer)."""
         points = pb.getClosestPoints(robot.body, self.body, max_distance, physicsClientId=self._cid)
         return min((p[8] for p in points), default=float(max_distance))
+
+
+#: Where unused visual bodies wait: far below the floor, outside every camera's view.
+_HIDDEN = (0.0, 0.0, -100.0)
+
+
+def _visual_bodies(world: World, visual: int, count: int) -> list[int]:
+    cid = world.client
+    return [pb.createMultiBody(0.0, -1, visual, basePosition=_HIDDEN, physicsClientId=cid) for _ in range(count)]
+
+
+class VisualSpheres:
+    """`count` visual-only spheres of one colour; place() puts the first k at k positions and hides the rest."""
+
+    def __init__(self, world: World, count: int, radius: float, rgba):
+        self._cid = world.client
+        visual = pb.createVisualShape(pb.GEOM_SPHERE, radius=float(radius), rgbaColor=list(rgba), physicsClientId=self._cid)
+        self.bodies = _visual_bodies(world, visual, count)
+        self.rgba = tuple(rgba)
+
+    def place(self, positions) -> None:
+        positions = np.asarray(positions, float).reshape(-1, 3)
+        if len(positions) > len(self.bodies):
+            raise ValueError(f"{len(positions)} positions for {len(self.bodies)} spheres")
+        for i, body in enumerate(self.bodies):
+            p = positions[i].tolist() if i < len(positions) else _HIDDEN
+            pb.resetBasePositionAndOrientation(body, p, (0, 0, 0, 1), physicsClientId=self._cid)
+
+
+class VisualFrame:
+    """A visual-only coordinate frame: three bars of `length` (m) along its x, y, z axes, red, green, blue."""
+
+    def __init__(self, world: World, length: float = 0.09, width: float = 0.006):
+        self._cid = cid = world.client
+        self.bodies = []
+        for axis, rgba in zip(np.eye(3), ((0.9, 0.1, 0.1, 1), (0.1, 0.8, 0.1, 1), (0.1, 0.2, 0.9, 1))):
+            half = np.where(axis > 0, length / 2, width / 2)
+            visual = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half.tolist(), rgbaColor=list(rgba),
+                                          visualFramePosition=(axis * length / 2).tolist(), physicsClientId=cid)
+            self.bodies += _visual_bodies(world, visual, 1)
+
+    def place(self, position, rotation: np.ndarray) -> None:
+        quat = Rotation.from_matrix(np.asarray(rotation, float)).as_quat().tolist()  # (x, y, z, w)
+        for body in self.bodies:
+            pb.resetBasePositionAndOrientation(body, list(map(float, position)), quat, physicsClientId=self._cid)
+
+
+class VisualFloor:
+    """A visual-only checkered floor at z = 0 (`size` m square): something to stand on in a frame, nothing to touch."""
+
+    def __init__(self, world: World, size: float = 4.0):
+        cid = world.client
+        data = pybullet_data.getDataPath()
+        # pybullet_data's plane.obj is 30 m square with 15 texture repeats; scaled, a checker square is size/30 m.
+        scale = size / 30.0
+        visual = pb.createVisualShape(pb.GEOM_MESH, fileName=os.path.join(data, "plane.obj"), meshScale=[scale, scale, 1.0],
+                                      rgbaColor=[1, 1, 1, 1], physicsClientId=cid)
+        self.body = pb.createMultiBody(0.0, -1, visual, basePosition=[0.0, 0.0, 0.0], physicsClientId=cid)
+        texture = pb.loadTexture(os.path.join(data, "checker_blue.png"), physicsClientId=cid)
+        pb.changeVisualShape(self.body, -1, textureUniqueId=texture, physicsClientId=cid)
+
+
+def body_bounds(world: World, body: int) -> np.ndarray:
+    """The corners (k × 3, m) of the axis-aligned bounding boxes of every link of a body, as posed now."""
+    cid = world.client
+    links = range(-1, pb.getNumJoints(body, physicsClientId=cid))
+    return np.array([corner for link in links for corner in pb.getAABB(body, link, physicsClientId=cid)], dtype=float)
+

@@ -1,4 +1,4 @@
-"""A PyBullet world: one client of its own, the time step and gravity."""
+"""A PyBullet world: one client of its own, the time step and gravity; a camera that frames what it is given."""
 
 from __future__ import annotations
 
@@ -10,11 +10,63 @@ import numpy as np
 import pybullet as pb
 
 RENDER_MODES = (None, "rgb_array", "human")
+#: The frame size of render() (pixels); multiples of 8, as video encoders want.
+FRAME_SIZE = (480, 360)
 
 
 def display_available() -> bool:
     """Whether PyBullet's GUI can open: on Linux it needs an X display (DISPLAY)."""
     return not (sys.platform.startswith("linux") and not os.environ.get("DISPLAY"))
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A pinhole camera looking at `target` (m, world) from `distance` (m) along the direction of azimuth `azimuth`
+    (rad, from world x towards y) and elevation `elevation` (rad, above the horizontal); vertical field of view
+    `fov` (rad)."""
+
+    target: tuple[float, float, float] = (0.0, 0.0, 0.4)
+    distance: float = 1.6
+    azimuth: float = np.radians(-35.0)
+    elevation: float = np.radians(30.0)
+    fov: float = np.radians(45.0)
+
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(back, right, up): unit vectors from the target towards the eye, to the image's right, and up."""
+        ce = np.cos(self.elevation)
+        back = np.array([ce * np.cos(self.azimuth), ce * np.sin(self.azimuth), np.sin(self.elevation)])
+        right = np.cross(-back, (0.0, 0.0, 1.0))
+        right /= np.linalg.norm(right)
+        return back, right, np.cross(right, -back)
+
+    def eye(self) -> np.ndarray:
+        return np.asarray(self.target, float) + self.distance * self.axes()[0]
+
+
+def fit_camera(points, aspect: float, margin: float = 1.05, camera: Camera = Camera()) -> Camera:
+    """`camera`'s direction and field of view, moved so that every point (k × 3, m) is in the frame, centred, with
+    the nearest point to a border `margin` − 1 (as a fraction of the half-frame) inside it.
+
+    For a target, the distance is the smallest d at which each point's offset r = p − target satisfies
+    |r·right| ≤ tan(fov_h/2)·(d − r·back) and |r·up| ≤ tan(fov/2)·(d − r·back), times the margin; the target then
+    moves along the image's right and up axes by the imbalance of the projected extents, a few times over."""
+    points = np.asarray(points, float).reshape(-1, 3)
+    back, right, up = camera.axes()
+    tan_v = np.tan(camera.fov / 2) / margin
+    tan_h = aspect * tan_v
+
+    def distance(target):
+        rel = points - target
+        return float(np.max(np.maximum(np.abs(rel @ right) / tan_h, np.abs(rel @ up) / tan_v) + rel @ back))
+
+    target = points.mean(axis=0)
+    for _ in range(12):
+        d = distance(target)
+        rel = points - target
+        depth = d - rel @ back
+        x, y = (rel @ right) / depth, (rel @ up) / depth  # tangents of the angles off the optical axis
+        target = target + 0.5 * d * ((x.max() + x.min()) * right + (y.max() + y.min()) * up)
+    return Camera(tuple(target), max(distance(target), 1e-3), camera.azimuth, camera.elevation, camera.fov)
 
 
 @dataclass(frozen=True)
@@ -38,7 +90,8 @@ class World:
         self.render_mode = render_mode
         if render_mode == "human" and not display_available():
             # PyBullet's GUI would exit the whole process on "cannot connect to X server".
-            raise RuntimeError("render_mode='human' needs a display (DISPLAY is not set); use render_mode='rgb_array'")
+            raise RuntimeError("render_mode='human' needs a display (DISPLAY is not set); use render_mode='rgb_array' (frames "
+                               "from env.render(); a video with `robot-envs record` or gymnasium.wrappers.RecordVideo)")
         self.client = pb.connect(pb.GUI if render_mode == "human" else pb.DIRECT)
         if self.client < 0:
             raise RuntimeError("could not start a PyBullet client (only one GUI client is allowed per process)")
@@ -48,7 +101,7 @@ class World:
         self._step = pb.stepSimulation
         #: Physics steps taken since the world was made (restore_state does not rewind it).
         self.steps = 0
-        self._camera = dict(distance=1.6, yaw=50.0, pitch=-30.0, target=(0.0, 0.0, 0.4))
+        self.camera = Camera()
 
     def step(self) -> None:
         self._step(physicsClientId=self.client)
@@ -60,13 +113,19 @@ class World:
     def restore_state(self, state_id: int) -> None:
         pb.restoreState(stateId=state_id, physicsClientId=self.client)
 
-    def render(self, width: int = 480, height: int = 360) -> np.ndarray:
-        """An RGB frame (height × width × 3, uint8) from a fixed camera looking at the robot."""
-        c = self._camera
-        view = pb.computeViewMatrixFromYawPitchRoll(c["target"], c["distance"], c["yaw"], c["pitch"], 0.0, 2, physicsClientId=self.client)
-        proj = pb.computeProjectionMatrixFOV(50.0, width / height, 0.05, 10.0, physicsClientId=self.client)
-        _, _, rgba, _, _ = pb.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER, physicsClientId=self.client)
-        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
+    def render(self, width: int = FRAME_SIZE[0], height: int = FRAME_SIZE[1], segmentation: bool = False):
+        """An RGB frame (height × width × 3, uint8) from `self.camera`; with segmentation=True also
+        the body id seen at each pixel (height × width, int; −1: background)."""
+        c = self.camera
+        view = pb.computeViewMatrix(c.eye().tolist(), list(c.target), c.axes()[2].tolist(), physicsClientId=self.client)
+        near = max(0.01, 0.05 * c.distance)
+        proj = pb.computeProjectionMatrixFOV(np.degrees(c.fov), width / height, near, 20.0 * c.distance, physicsClientId=self.client)
+        flags = 0 if segmentation else pb.ER_NO_SEGMENTATION_MASK
+        # No shadows: they double the TINY renderer's time per frame.
+        _, _, rgba, _, seg = pb.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER, flags=flags,
+                                               physicsClientId=self.client)
+        rgb = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
+        return (rgb, np.asarray(seg, dtype=int).reshape(height, width)) if segmentation else rgb
 
     def close(self) -> None:
         if self.client is not None and self.client >= 0:
