@@ -120,8 +120,30 @@ def _gains(args) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
+def _record(args) -> int:
+    from robot_envs.video import RecordConfig, record
+
+    result = record(RecordConfig(out=args.out, env=args.env, controller=args.controller, seed=args.seed, robot=args.robot))
+    w, h = result["size"]
+    print(f"{args.out}: {result['frames']} frames ({w}×{h}), {result['seconds']:.1f} s of episode, return {result['return']:.2f}"
+          + (", went unstable" if result["unstable"] else ""))
+    return 0
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("robot-envs")
+    except PackageNotFoundError:  # run from a source tree that was never installed
+        from robot_envs import __version__
+
+        return __version__
+
+
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="robot-envs", description="robot_envs: arm environments with classical baselines")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}", help="print the installed version and exit")
     sub = parser.add_subparsers(dest="command", required=True)
 
     ev = sub.add_parser("evaluate", help="run every baseline on every registered env; table, JSON, CSV, plots under runs/")
@@ -134,32 +156,45 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--seeds", type=_csv(int), help="comma-separated ints (default: 0,1,2)")
     ev.add_argument("--episode-seconds", type=float, default=10.0,
                     help="JointTracking: episode length for nominal and payload (payload is measured over the last half); regulation runs 3 s")
-    ev.add_argument("--workers", type=int, default=2)
+    ev.add_argument("--workers", type=int, default=2, help="parallel worker processes (default: 2)")
     ev.add_argument("--omega-n", type=float, help="closed-loop ω_n (rad/s) for every controller (default: each robot's spec)")
     ev.add_argument("--zeta", type=float, help="closed-loop ζ for every controller (default: each robot's spec)")
-    ev.add_argument("--out", default="runs/evaluate")
-    ev.add_argument("--no-plot", action="store_true")
+    ev.add_argument("--out", default="runs/evaluate", help="output directory (default: runs/evaluate)")
+    ev.add_argument("--no-plot", action="store_true", help="skip the PNG plots")
     ev.set_defaults(func=_evaluate)
 
     be = sub.add_parser("bench", help="env steps/s and the ratio to bare physics (and to panda-gym where installed)")
-    be.add_argument("--robot", default="panda")
+    be.add_argument("--robot", default="panda", help="a robot name or a URDF path (default: panda)")
     be.add_argument("--env", choices=("joint", "cartesian"), default="joint", help="JointTracking-v0 (default) or CartesianTracking-v0")
     be.add_argument("--controller", help="a controller name, or 'none' for raw torque (default: computed_torque; Cartesian: clik_pinv)")
-    be.add_argument("--steps", type=int, default=250)
-    be.add_argument("--repeats", type=int, default=10)
+    be.add_argument("--steps", type=int, default=250, help="env steps per timed run (default: 250)")
+    be.add_argument("--repeats", type=int, default=10, help="timed runs; the best is reported (default: 10)")
     be.add_argument("--no-peer", action="store_true", help="skip the panda-gym comparison")
-    be.add_argument("--out", default="runs/bench")
+    be.add_argument("--out", default="runs/bench", help="output directory (default: runs/bench)")
     be.set_defaults(func=_bench)
 
     ga = sub.add_parser("gains", help="print every baseline's default gains per robot")
-    ga.add_argument("--robots", type=_csv(str))
-    ga.add_argument("--dt", type=float, default=1e-3)
+    ga.add_argument("--robots", type=_csv(str), help="comma-separated robot names (default: every robot installed)")
+    ga.add_argument("--dt", type=float, default=1e-3, help="controller period (s) the gains are computed for (default: 0.001)")
     ga.set_defaults(func=_gains)
+
+    re = sub.add_parser("record", help="record one baseline episode (zero residual) to an MP4 (needs the extra 'video')")
+    re.add_argument("out", help="the .mp4 file to write")
+    re.add_argument("--env", choices=("joint", "cartesian"), default="joint", help="JointTracking-v0 (default) or CartesianTracking-v0")
+    re.add_argument("--controller", help="a controller name, or 'none' for zero torque (default: computed_torque; Cartesian: clik_pinv)")
+    re.add_argument("--seed", type=int, default=100, help="the episode's seed (default: 100, the first evaluation seed)")
+    re.add_argument("--robot", default="panda", help="a robot name or a URDF path (default: panda)")
+    re.set_defaults(func=_record)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
 
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError, ImportError) as exc:
         # Bad input is the user's to fix: say what was wrong, without a traceback.
         parser.exit(2, f"robot-envs {args.command}: error: {exc}\n")
 

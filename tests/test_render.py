@@ -70,12 +70,12 @@ def test_frame_shows_the_arm_large_and_centred(frame):
     name, env, rgb, seg = frame
     assert rgb.shape == (360, 480, 3) and rgb.dtype == np.uint8
     arm = seg == env.unwrapped.robot.body
-    # measured on seed 100: 0.112 (joint), 0.140 (cartesian); the old fixed camera gave 0.05
-    assert arm.mean() > 0.08, f"{name}: the arm covers {arm.mean():.3f} of the frame"
+    # measured on seed 100 after 20 steps: 0.13 (joint), 0.19 (cartesian); the old fixed camera gave 0.05
+    assert arm.mean() > 0.10, f"{name}: the arm covers {arm.mean():.3f} of the frame"
     rows, cols = np.nonzero(arm)
     assert 0.3 < cols.mean() / 480 < 0.7 and 0.25 < rows.mean() / 360 < 0.75
-    # background (no body at all) only above the floor's far edge: measured 0.27 (joint), 0.28 (cartesian)
-    assert np.mean(seg < 0) < 0.35
+    # background (no body at all) only above the floor's far edge: measured 0.21 (both); 0.79 before the floor
+    assert np.mean(seg < 0) < 0.28
 
 
 def test_frame_shows_the_floor_and_the_task(frame):

@@ -211,12 +211,16 @@ class ArmEnv(gym.Env):
         return self._task_path()
 
     def _draw(self) -> None:
-        """Move the markers to the current time; after a reset, first fit the camera to the arm (its links'
-        bounding boxes as posed at the start), the other framed bodies and the task's extent."""
+        """Move the markers to the current time; after a reset, first fit the camera to the task's extent and to
+        the arm and the other framed bodies as posed at the start: to their links' bounding boxes, then (tighter) to
+        the surface points a camera so placed sees."""
         view = self._view
         if self._view_stale:
-            points = [self._task_extent()] + [body_bounds(self.world, body) for body in self._framed_bodies]
-            self.world.camera = fit_camera(np.vstack(points), FRAME_SIZE[0] / FRAME_SIZE[1])
+            extent, bodies = self._task_extent(), self._framed_bodies
+            aspect = FRAME_SIZE[0] / FRAME_SIZE[1]
+            self.world.camera = fit_camera(np.vstack([extent] + [body_bounds(self.world, b) for b in bodies]), aspect)
+            # The wider margin leaves room for the arm's motion and for perspective (a surface seen from nearer).
+            self.world.camera = fit_camera(np.vstack([extent, self.world.visible_points(bodies)]), aspect, margin=1.15)
             self._view_stale = False
         view["path"].place(self._task_path())
         p, R = self._desired_pose()

@@ -113,19 +113,38 @@ class World:
     def restore_state(self, state_id: int) -> None:
         pb.restoreState(stateId=state_id, physicsClientId=self.client)
 
-    def render(self, width: int = FRAME_SIZE[0], height: int = FRAME_SIZE[1], segmentation: bool = False):
-        """An RGB frame (height × width × 3, uint8) from `self.camera`; with segmentation=True also
-        the body id seen at each pixel (height × width, int; −1: background)."""
+    def _matrices(self, width: int, height: int):
         c = self.camera
+        near, far = max(0.01, 0.05 * c.distance), 20.0 * c.distance
         view = pb.computeViewMatrix(c.eye().tolist(), list(c.target), c.axes()[2].tolist(), physicsClientId=self.client)
-        near = max(0.01, 0.05 * c.distance)
-        proj = pb.computeProjectionMatrixFOV(np.degrees(c.fov), width / height, near, 20.0 * c.distance, physicsClientId=self.client)
+        proj = pb.computeProjectionMatrixFOV(np.degrees(c.fov), width / height, near, far, physicsClientId=self.client)
+        return view, proj, near, far
+
+    def render(self, width: int = FRAME_SIZE[0], height: int = FRAME_SIZE[1], segmentation: bool = False):
+        """An RGB frame (height × width × 3, uint8) from `self.camera`; with segmentation=True also the body id
+        seen at each pixel (height × width, int; −1: background)."""
+        view, proj, _, _ = self._matrices(width, height)
         flags = 0 if segmentation else pb.ER_NO_SEGMENTATION_MASK
         # No shadows: they double the TINY renderer's time per frame.
         _, _, rgba, _, seg = pb.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER, flags=flags,
                                                physicsClientId=self.client)
         rgb = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3].copy()
         return (rgb, np.asarray(seg, dtype=int).reshape(height, width)) if segmentation else rgb
+
+    def visible_points(self, bodies, width: int = 160, height: int = 120) -> np.ndarray:
+        """World points (k × 3, m) of the surfaces of `bodies` that self.camera sees: the pixels of a small
+        segmented depth image, unprojected (OpenGL depth: d = 2nf / (f + n − (2z − 1)(f − n)) along the axis)."""
+        view, proj, near, far = self._matrices(width, height)
+        _, _, _, depth, seg = pb.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER, physicsClientId=self.client)
+        depth = np.asarray(depth, float).reshape(height, width)
+        rows, cols = np.nonzero(np.isin(np.asarray(seg).reshape(height, width), list(bodies)))
+        z = 2 * near * far / (far + near - (2 * depth[rows, cols] - 1) * (far - near))
+        c = self.camera
+        back, right, up = c.axes()
+        tan_v = np.tan(c.fov / 2)
+        x = (2 * (cols + 0.5) / width - 1) * tan_v * width / height * z
+        y = (1 - 2 * (rows + 0.5) / height) * tan_v * z
+        return c.eye() + np.outer(z, -back) + np.outer(x, right) + np.outer(y, up)
 
     def close(self) -> None:
         if self.client is not None and self.client >= 0:

@@ -1,0 +1,92 @@
+"""Record one episode of an env to an MP4 (imageio with its ffmpeg plugin: the optional extra `video`)."""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robot_envs.seeds import EVALUATION_SEEDS
+
+ENV_IDS = {"joint": "robot_envs/JointTracking-v0", "cartesian": "robot_envs/CartesianTracking-v0"}
+DEFAULT_CONTROLLERS = {"joint": "computed_torque", "cartesian": "clik_pinv"}
+INSTALL_HINT = ("recording needs the optional extra 'video' (imageio, imageio-ffmpeg, tqdm): from the repository root, "
+                "pip install -e '.[video]'")
+
+
+@dataclass
+class RecordConfig:
+    """env: "joint" or "cartesian"; controller: a baseline name, or None for a zero raw torque; seed: the
+    episode's; robot: a robot name or URDF path; out: the .mp4 path; env_kwargs: more arguments of the env (e.g.
+    episode_seconds). The video plays in real time: one frame per env step at 1/control_dt frames per second."""
+
+    out: str
+    env: str = "joint"
+    controller: str | None = None
+    seed: int = EVALUATION_SEEDS[0]
+    robot: str = "panda"
+    env_kwargs: dict = field(default_factory=dict)
+
+
+def _require_video_packages() -> None:
+    try:
+        import imageio  # noqa: F401
+        import imageio_ffmpeg  # noqa: F401  (imageio's ffmpeg plugin; without it imageio cannot write MP4)
+        import tqdm  # noqa: F401
+    except ImportError as exc:
+        raise ImportError(f"{INSTALL_HINT} ({exc})") from exc
+
+
+def _writer(path: str, fps: float):
+    import imageio.v2 as imageio
+
+    # 8-pixel blocks: the 480×360 frames are encoded as they are (the default 16 would rescale 360 to 368).
+    return imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=8)
+
+
+def _progress(total: int, desc: str):
+    """A progress bar on stderr (tqdm), updated once per env step."""
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="step", file=sys.stderr, leave=False)
+
+
+def record(config: RecordConfig) -> dict:
+    """Run one baseline episode with zero residual, rendering every env step into config.out. Returns the
+    episode's frame count, size, duration (s), return and whether it went unstable."""
+    import gymnasium as gym
+
+    import robot_envs  # noqa: F401  (registers the envs)
+
+    _require_video_packages()
+    if config.env not in ENV_IDS:
+        raise ValueError(f"unknown env '{config.env}'; choose one of: {', '.join(ENV_IDS)}")
+    controller = DEFAULT_CONTROLLERS[config.env] if config.controller is None else config.controller
+    controller = None if controller == "none" else controller
+    if not str(config.out).lower().endswith(".mp4"):
+        raise ValueError(f"the output must be an .mp4 file, got '{config.out}'")
+    env = gym.make(ENV_IDS[config.env], robot=config.robot, controller=controller, render_mode="rgb_array",
+                   **config.env_kwargs)
+    try:
+        u = env.unwrapped
+        writer = _writer(config.out, fps=1.0 / u.control_dt)
+        total, unstable, frames = 0.0, False, 0
+        zero = np.zeros(env.action_space.shape, dtype=np.float32)
+        with writer, _progress(u.episode_steps, f"{config.env} {controller} seed {config.seed}") as bar:
+            env.reset(seed=config.seed)
+            writer.append_data(env.render())
+            frames = 1
+            truncated = False
+            while not truncated:
+                _, reward, _, truncated, info = env.step(zero)
+                total += reward
+                unstable = unstable or info["unstable"]
+                frame = env.render()
+                writer.append_data(frame)
+                frames += 1
+                bar.update(1)
+        return {"frames": frames, "size": frame.shape[1::-1], "seconds": u._step_count * u.control_dt, "return": total,
+                "unstable": unstable}
+    finally:
+        env.close()

@@ -1,0 +1,63 @@
+"""`robot-envs record`: a playable MP4 of one baseline episode; the CLI's --version and help texts."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from robot_envs import cli
+from robot_envs.video import INSTALL_HINT, RecordConfig, record
+
+
+def test_record_writes_a_playable_mp4(tmp_path):
+    imageio = pytest.importorskip("imageio.v2")
+    out = str(tmp_path / "joint.mp4")
+    result = record(RecordConfig(out=out, env="joint", controller="computed_torque", seed=100,
+                                 env_kwargs={"episode_seconds": 0.4}))
+    assert result["frames"] == 21 and result["size"] == (480, 360) and not result["unstable"]
+    reader = imageio.get_reader(out)
+    frames = [frame for frame in reader]
+    assert reader.get_meta_data()["fps"] == 50.0
+    assert len(frames) == 21 and frames[0].shape == (360, 480, 3)
+    # the arm moves: consecutive frames differ, the last from the first by more than codec noise
+    assert np.abs(frames[-1].astype(int) - frames[0].astype(int)).mean() > np.abs(frames[1].astype(int) - frames[0].astype(int)).mean() > 0
+
+
+def test_record_without_the_video_extra_names_the_install(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # an import of it now raises ImportError
+    with pytest.raises(ImportError, match=r"pip install -e '\.\[video\]'"):
+        record(RecordConfig(out=str(tmp_path / "x.mp4")))
+    assert "pip install -e '.[video]'" in INSTALL_HINT
+
+
+def test_record_cli_reports_and_rejects_bad_input(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["record", "--env", "joint", str(tmp_path / "x.avi")])
+    assert exc.value.code == 2 and "must be an .mp4" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["record", "--env", "planar", str(tmp_path / "x.mp4")])
+    assert "invalid choice: 'planar'" in capsys.readouterr().err
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--version"])
+    assert exc.value.code == 0
+    from importlib.metadata import version
+
+    assert capsys.readouterr().out.strip() == f"robot-envs {version('robot-envs')}"
+
+
+def test_every_cli_option_has_help():
+    import argparse
+
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    missing = [f"{name} {'/'.join(action.option_strings) or action.dest}"
+               for name, command in [("robot-envs", parser)] + list(sub.choices.items())
+               for action in command._actions
+               if not isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)) and not action.help]
+    assert not missing, f"options without help: {missing}"
+    assert all(choice.help for choice in sub._choices_actions)
