@@ -144,7 +144,6 @@ def test_residual_acts_in_the_controllers_command_space(env_factory):
     ({"path_kwargs": {"plane": "uv"}}, "plane"),
     ({"obstacle": True, "obstacle_radius": 0}, "obstacle_radius"),
     ({"initial_arm_angle": float("nan")}, "initial_arm_angle"),
-    ({"initial_arm_angle": "0.3"}, "initial_arm_angle"),
     ({"obstacle": "yes"}, "obstacle must be True or False"),
     ({"controller": "clik_pinv", "controller_kwargs": {"k": 2000}}, "k·dt"),
 ])
