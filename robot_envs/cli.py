@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from robot_envs.seeds import EVALUATION_SEEDS, TUNING_SEEDS
+
 
 def _csv(kind):
     def parse(text: str) -> tuple:
@@ -17,38 +19,67 @@ def _csv(kind):
     return parse
 
 
+def _select(env: str, grids: dict, filters: dict) -> tuple[dict, list[str]]:
+    """Per env to run, the --controllers/--cases given restricted to that env's names; and why each other env is
+    skipped. A name no env to run knows raises, naming each env's names; so does a selection that leaves no env."""
+    envs = tuple(grids) if env == "all" else (env,)
+    for kind, given in filters.items():
+        unknown = [v for v in given if not any(v in grids[e]["names"][kind] for e in envs)]
+        if unknown:
+            raise ValueError(f"unknown {kind} {unknown}; " + "; ".join(f"{grids[e]['label']}: {', '.join(grids[e]['names'][kind])}" for e in envs))
+    selection, skipped = {}, []
+    for e in envs:
+        label, names = grids[e]["label"], grids[e]["names"]
+        chosen = {kind: tuple(v for v in given if v in names[kind]) for kind, given in filters.items()}
+        empty = [kind for kind, v in chosen.items() if not v]
+        if empty:
+            skipped.append("; ".join(f"{label}: --{kind} {','.join(filters[kind])} matches none of its {kind} ({', '.join(names[kind])})"
+                                     for kind in empty))
+            continue
+        pairs = [(c, k) for c in chosen.get("controllers", names["controllers"]) for k in chosen.get("cases", names["cases"])]
+        if not any(grids[e]["runs"](c, k) for c, k in pairs):
+            where = "; ".join(f"{c} runs only in {', '.join(k for k in names['cases'] if grids[e]['runs'](c, k))}"
+                              for c in chosen.get("controllers", ()))
+            skipped.append(f"{label}: none of the controllers selected runs in the cases selected ({where})")
+            continue
+        selection[e] = chosen
+    if not selection:
+        raise ValueError("nothing to run: " + "; ".join(skipped))
+    return selection, skipped
+
+
 def _evaluate(args) -> int:
     import os
 
     from robot_envs import cartesian_evaluation as cart
     from robot_envs import evaluation as joint
     from robot_envs.control import JOINT_CONTROLLERS
+    from robot_envs.robots import robot_spec
 
-    envs = ("joint", "cartesian") if args.env == "all" else (args.env,)
-    if args.env == "all" and args.cases:
-        unknown = [c for c in args.cases if c not in joint.CASES and c not in cart.CASES]
-        if unknown:
-            raise ValueError(f"unknown case(s) {unknown}; JointTracking: {', '.join(joint.CASES)}; CartesianTracking: {', '.join(cart.CASES)}")
-    if args.env == "all" and args.controllers:
-        unknown = [c for c in args.controllers if c not in JOINT_CONTROLLERS and c not in cart.LABELS]
-        if unknown:
-            raise ValueError(f"unknown controller(s) {unknown}; JointTracking: {', '.join(JOINT_CONTROLLERS)}; "
-                             f"CartesianTracking: {', '.join(cart.LABELS)}")
-    for env in envs:
+    grids = {
+        "joint": {"label": "JointTracking-v0", "names": {"controllers": tuple(JOINT_CONTROLLERS), "cases": tuple(joint.CASES)},
+                  "runs": lambda controller, case: True},
+        "cartesian": {"label": "CartesianTracking-v0", "names": {"controllers": tuple(cart.LABELS), "cases": tuple(cart.CASES)},
+                      "runs": cart.runs_in},
+    }
+    filters = {kind: getattr(args, kind) for kind in ("controllers", "cases") if getattr(args, kind)}
+    selection, skipped = _select(args.env, grids, filters)
+    for robot in args.robots or ():
+        robot_spec(robot)  # both envs take every robot: one unknown here is unknown to both; it raises naming the robots
+    if args.seeds and set(args.seeds) & set(TUNING_SEEDS):
+        print(f"robot-envs evaluate: warning: seed(s) {sorted(set(args.seeds) & set(TUNING_SEEDS))} are tuning seeds "
+              f"(robot_envs.seeds.TUNING_SEEDS {TUNING_SEEDS[0]}–{TUNING_SEEDS[-1]}: the default gains were chosen on them), so "
+              f"results on them are not held out; the evaluation seeds are {','.join(map(str, EVALUATION_SEEDS))}", file=sys.stderr)
+    for reason in skipped:
+        print(f"evaluate: skipping {reason}")
+    for env, chosen in selection.items():
         if env == "joint":
             config = joint.EvalConfig(episode_seconds=args.episode_seconds, out_dir=args.out, workers=args.workers,
                                       plot=not args.no_plot, omega_n=args.omega_n, zeta=args.zeta)
-            allowed = {"controllers": JOINT_CONTROLLERS, "cases": joint.CASES}
         else:
             config = cart.CartesianEvalConfig(out_dir=os.path.join(args.out, "cartesian"), workers=args.workers,
                                               plot=not args.no_plot, omega_n=args.omega_n, zeta=args.zeta)
-            allowed = {"controllers": cart.LABELS, "cases": cart.CASES}
-        for name in ("controllers", "robots", "cases", "seeds"):
-            value = getattr(args, name)
-            if value and args.env == "all" and name in allowed:
-                value = tuple(v for v in value if v in allowed[name])
-                if not value:
-                    continue
+        for name, value in {**chosen, "robots": args.robots, "seeds": args.seeds}.items():
             if value:
                 setattr(config, name, value)
         (joint.evaluate if env == "joint" else cart.evaluate)(config)
@@ -131,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--robots", type=_csv(str), help="comma-separated (default: panda,kuka_iiwa,panda_pybullet_data; Cartesian: panda,kuka_iiwa)")
     ev.add_argument("--cases", type=_csv(str), help="comma-separated (default: all): joint nominal,payload,regulation; "
                     "Cartesian nominal,elbow_out,elbow_far,obstacle,regulation,noisy,out_of_reach")
-    ev.add_argument("--seeds", type=_csv(int), help="comma-separated ints (default: 0,1,2)")
+    ev.add_argument("--seeds", type=_csv(int), help=f"comma-separated ints (default: the evaluation seeds {','.join(map(str, EVALUATION_SEEDS))}; "
+                    f"{TUNING_SEEDS[0]}–{TUNING_SEEDS[-1]} are the tuning seeds the gains were chosen on: allowed, with a warning)")
     ev.add_argument("--episode-seconds", type=float, default=10.0,
                     help="JointTracking: episode length for nominal and payload (payload is measured over the last half); regulation runs 3 s")
     ev.add_argument("--workers", type=int, default=2)

@@ -23,6 +23,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from robot_envs.seeds import EVALUATION_SEEDS
+
 #: Cases: env kwargs, reset options, and where the metric window starts, as a fraction of the episode
 #: (the payload case measures the last half: after the adaptive controller's transient). Regulation
 #: episodes last 3 s whatever --episode-seconds says (the bar: within 1e-3 rad in 3 s).
@@ -39,7 +41,7 @@ class EvalConfig:
     controllers: tuple[str, ...] = ()
     robots: tuple[str, ...] = ("panda", "kuka_iiwa", "panda_pybullet_data")  # the built-in robots; ur5 by --robots
     cases: tuple[str, ...] = ("nominal", "payload", "regulation")
-    seeds: tuple[int, ...] = (0, 1, 2)
+    seeds: tuple[int, ...] = EVALUATION_SEEDS  # held out: no gain was chosen on them (robot_envs.seeds)
     episode_seconds: float = 10.0
     env_id: str = "robot_envs/JointTracking-v0"
     out_dir: str = "runs/evaluate"

@@ -17,24 +17,70 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 def test_evaluate_writes_outputs_and_never_loads_torch(tmp_path):
     code = (
         "import sys; from robot_envs.cli import main; "
-        f"main(['evaluate', '--controllers', 'computed_torque,pd_gravity', '--robots', 'panda', '--cases', 'nominal,regulation', "
-        f"'--seeds', '0,1', '--episode-seconds', '0.5', '--workers', '1', '--out', {str(tmp_path)!r}]); "
+        f"main(['evaluate', '--env', 'joint', '--controllers', 'computed_torque,pd_gravity', '--robots', 'panda', '--cases', 'nominal', "
+        f"'--seeds', '100,101', '--episode-seconds', '0.5', '--workers', '1', '--out', {str(tmp_path)!r}]); "
         "assert 'torch' not in sys.modules, 'evaluate imported torch'; "
         "assert 'stable_baselines3' not in sys.modules"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert "computed_torque" in out.stdout and "RMS err" in out.stdout
+    assert "tuning" not in out.stderr  # evaluation seeds: no warning
     rows = json.load(open(tmp_path / "results.json"))["rows"]
-    assert {(r["controller"], r["case"]) for r in rows} == {(c, k) for c in ("computed_torque", "pd_gravity") for k in ("nominal", "regulation")}
+    assert {(r["controller"], r["case"]) for r in rows} == {("computed_torque", "nominal"), ("pd_gravity", "nominal")}
     for r in rows:
         assert r["episodes"] == 2 and r["unstable"] == 0
         assert 0 < r["rms_error"] < 0.1
-    ct = next(r for r in rows if r["controller"] == "computed_torque" and r["case"] == "nominal")
-    pdg = next(r for r in rows if r["controller"] == "pd_gravity" and r["case"] == "nominal")
+    ct = next(r for r in rows if r["controller"] == "computed_torque")
+    pdg = next(r for r in rows if r["controller"] == "pd_gravity")
     assert pdg["rms_error"] > 10 * ct["rms_error"]
     for name in ("results.csv", "episodes.csv", "error_vs_time.png"):
         assert (tmp_path / name).stat().st_size > 0
+    assert not (tmp_path / "cartesian").exists()
+
+
+def test_evaluate_all_skips_the_env_a_filter_matches_nothing_in_and_warns_on_tuning_seeds(tmp_path, capsys):
+    """--controllers computed_torque names no Cartesian controller: CartesianTracking is skipped, saying so and
+    naming its controllers, rather than run whole. Seed 0 is a tuning seed: it runs, with a warning."""
+    from robot_envs.cartesian_evaluation import LABELS
+    from robot_envs.cli import main
+
+    main(["evaluate", "--controllers", "computed_torque", "--robots", "panda", "--cases", "nominal", "--seeds", "0,100",
+          "--episode-seconds", "0.2", "--workers", "1", "--no-plot", "--out", str(tmp_path)])
+    out, err = capsys.readouterr()
+    skip = next(line for line in out.splitlines() if line.startswith("evaluate: skipping"))
+    assert "CartesianTracking-v0" in skip and "computed_torque" in skip and all(label in skip for label in LABELS)
+    assert "JointTracking" not in skip
+    assert "warning" in err and "[0]" in err and "tuning" in err and "100" not in err.split("tuning")[0]
+    assert not (tmp_path / "cartesian").exists()
+    rows = json.load(open(tmp_path / "results.json"))["rows"]
+    assert [(r["controller"], r["case"], r["episodes"]) for r in rows] == [("computed_torque", "nominal", 2)]
+
+
+@pytest.mark.parametrize("argv, names, absent", [
+    # --env all: a filter no env knows names every env's valid names.
+    (["--controllers", "computed_torq"], ["JointTracking-v0: pid, pi_cascade, ", "CartesianTracking-v0: clik_pinv, "], []),
+    # Known names, but no env has both the controller and the case: nothing to run, naming what each env has.
+    (["--controllers", "computed_torque", "--cases", "obstacle"],
+     ["nothing to run", "nominal, payload, regulation", "clik_pinv, clik_weighted"], []),
+    (["--controllers", "clik_nullspace:obstacle", "--cases", "nominal"], ["nothing to run", "runs only in obstacle", "pid, pi_cascade, "], []),
+    # One env: a name only the other env knows is unknown, named with that env's names alone.
+    (["--env", "cartesian", "--controllers", "computed_torque"], ["unknown controllers ['computed_torque']", "clik_pinv, "], ["JointTracking"]),
+    (["--env", "joint", "--cases", "obstacle"], ["unknown cases ['obstacle']", "nominal, payload, regulation"], ["CartesianTracking"]),
+    (["--robots", "pandas"], ["unknown robot 'pandas'", "choose one of: panda, "], []),
+], ids=["unknown-everywhere", "no-env-has-both", "variant-outside-its-case", "one-env-controller", "one-env-case", "robot"])
+def test_evaluate_filter_matching_nothing_is_an_error_naming_the_valid_names(tmp_path, capsys, argv, names, absent):
+    from robot_envs.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["evaluate", *argv, "--workers", "1", "--out", str(tmp_path)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    for text in names:
+        assert text in err, (text, err)
+    for text in absent:
+        assert text not in err, (text, err)
+    assert not any(tmp_path.iterdir())  # it failed before running anything
 
 
 def test_evaluate_rejects_unknown_names():
@@ -106,7 +152,7 @@ def test_cartesian_evaluate_writes_outputs(tmp_path):
     from robot_envs.cli import main
 
     main(["evaluate", "--env", "cartesian", "--controllers", "clik_pinv,clik_nullspace:obstacle", "--robots", "panda",
-          "--cases", "elbow_out,obstacle", "--seeds", "0", "--workers", "1", "--out", str(tmp_path)])
+          "--cases", "elbow_out,obstacle", "--seeds", "100", "--workers", "1", "--out", str(tmp_path)])
     rows = json.load(open(tmp_path / "cartesian" / "results.json"))["rows"]
     # The obstacle objective runs only where there is an obstacle.
     assert {(r["controller"], r["case"]) for r in rows} == {("clik_pinv", "elbow_out"), ("clik_pinv", "obstacle"),

@@ -1,8 +1,8 @@
 """The joint-space baselines: gain formulas (pure functions), the robust and adaptive laws' algebra, gain
 validation and reset, and closed-loop behaviour in the real PyBullet env with numeric bounds.
 
-Closed-loop bars (the project's headline results) run full 10 s episodes and are marked slow; the
-regulation test and a short smoke run stay in the default selection."""
+Closed-loop bars (the project's headline results) run on the evaluation seeds (robot_envs.seeds: no gain was
+chosen on them). The full 10 s episodes are marked slow: `python -m pytest` runs them, `-m "not slow"` skips them."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from baselines.joint import PID, AdaptiveInverseDynamics, PICascade, RobustInver
 from robot_envs.control import JOINT_CONTROLLERS, JointReference, JointState, load_entry_point
 from robot_envs.envs.plant import make_plant
 from robot_envs.robots import ROBOT_NAMES
+from robot_envs.seeds import EVALUATION_SEEDS
 from robot_envs.sim import World
 
 ENV_ID = "robot_envs/JointTracking-v0"
@@ -277,19 +278,27 @@ def rms(errors):
     return float(np.sqrt(np.mean(np.square(errors))))
 
 
+#: RMS error bound (rad) over the first second on the Panda, per controller: the model-free loops lag the
+#: reference (PID 0.052 rad, PD + gravity 0.012 on seed 100), the model-based ones track to ≤ 6.3e-5.
+SMOKE_RMS = {"pid": 0.06, "pi_cascade": 0.06, "pd_gravity": 0.02, "feedforward": 1e-4, "computed_torque": 1e-4,
+             "robust": 1e-4, "adaptive": 1e-4}
+
+
 def test_closed_loop_smoke_every_controller_tracks():
     """Short and unmarked: 1 s of every baseline on the Panda stays stable and tracks."""
+    seed = EVALUATION_SEEDS[0]
+    assert set(SMOKE_RMS) == set(JOINT_CONTROLLERS)
     for name in JOINT_CONTROLLERS:
-        errors, _, unstable = episode_errors(name, seed=0, steps=50)
+        errors, _, unstable = episode_errors(name, seed=seed, steps=50)
         assert not unstable and np.all(np.isfinite(errors))
-        assert rms(errors) <= 0.05, (name, rms(errors))
-    ct, _, _ = episode_errors("computed_torque", seed=0, steps=50)
-    pdg, _, _ = episode_errors("pd_gravity", seed=0, steps=50)
+        assert rms(errors) <= SMOKE_RMS[name], (name, rms(errors))
+    ct, _, _ = episode_errors("computed_torque", seed=seed, steps=50)
+    pdg, _, _ = episode_errors("pd_gravity", seed=seed, steps=50)
     assert rms(ct) <= 1e-4 and rms(pdg) >= 50 * rms(ct), (rms(ct), rms(pdg))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", EVALUATION_SEEDS)
 def test_nominal_computed_torque_vs_pd_gravity(seed):
     ct, _, ct_unstable = episode_errors("computed_torque", seed=seed)
     pdg, _, pdg_unstable = episode_errors("pd_gravity", seed=seed)
@@ -299,7 +308,7 @@ def test_nominal_computed_torque_vs_pd_gravity(seed):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", EVALUATION_SEEDS)
 def test_payload_adaptive_and_robust_beat_computed_torque(seed):
     window = 250  # the last 5 s of 10 s at 50 Hz
     results = {}
@@ -314,18 +323,19 @@ def test_payload_adaptive_and_robust_beat_computed_torque(seed):
 
 @pytest.mark.slow
 def test_pid_and_cascade_place_the_same_poles_in_closed_loop():
-    pid, _, _ = episode_errors("pid", seed=0)
-    cascade, _, _ = episode_errors("pi_cascade", seed=0)
+    pid, _, _ = episode_errors("pid", seed=EVALUATION_SEEDS[0])
+    cascade, _, _ = episode_errors("pi_cascade", seed=EVALUATION_SEEDS[0])
     assert rms(cascade) == pytest.approx(rms(pid), rel=0.05)
 
 
+@pytest.mark.parametrize("seed", EVALUATION_SEEDS)
 @pytest.mark.parametrize("robot", ROBOT_NAMES)
-def test_pd_gravity_regulation(robot):
+def test_pd_gravity_regulation(robot, seed):
     offset = 0.2
     env = gym.make(ENV_ID, robot=robot, controller="pd_gravity", trajectory_kwargs={"amplitude": 0.0}, episode_seconds=4.0)
     try:
         u = env.unwrapped
-        env.reset(seed=0)
+        env.reset(seed=seed)  # the seed draws the set-point
         # amplitude 0: a constant reference (the set-point).
         np.testing.assert_array_equal(u._ref_q, np.broadcast_to(u._ref_q[0], u._ref_q.shape))
         np.testing.assert_array_equal(u._ref_qd, 0.0)
@@ -347,7 +357,7 @@ def test_pd_gravity_regulation(robot):
     max_error, times = np.array(max_error), np.array(times)
     assert max_error[0] > 0.1  # it did start away from the set-point
     late = times >= 3.0 - 1e-9
-    assert late.any() and max_error[late].max() <= 1e-3, f"{robot}: max |error| after 3 s = {max_error[late].max():.3g} rad"
+    assert late.any() and max_error[late].max() <= 1e-3, f"{robot}, seed {seed}: max |error| after 3 s = {max_error[late].max():.3g} rad"
 
 
 def test_computed_torque_error_is_first_order_in_dt():
