@@ -9,10 +9,12 @@ velocity: a residual is added to q̇_r (rad/s). Inner gains K_P = ω_n², K_D = 
 (baselines.gains); the CLIK gain K defaults to `clik_gain_factor` × ω_n.
 
 Why the measured pose, and why the bound. Taken on the measured pose, x̃ closes the task loop around the
-real arm: q_r integrates x̃, an integral action that removes the inner loop's model–plant mismatch (about
-1e-4 rad, periodic, on the Panda's default circle), so the circle is tracked to 2.1e-6 m RMS. The notes'
+real arm: q_r integrates x̃, an integral action that removes the inner loop's tracking lag (about 1e-4 rad,
+periodic, on the Panda's default circle: not a model error — the model matches PyBullet to ~1e-14 — but the
+semi-implicit Euler lag q̃ ≈ −(dt/2)K_P⁻¹K_D q̈_r of an exact computed-torque loop, scripts/dt_sweep.py), so the
+circle is tracked to 2.1e-6 m RMS. The notes'
 classic CLIK (Fig. 1.1; `task_feedback="reference"`: x̃, J, the null-space gradient and the arm angle all on
-q_r's own kinematics, the kinematic inversion closed on its own integrator) leaves that mismatch in the task:
+q_r's own kinematics, the kinematic inversion closed on its own integrator) leaves that lag in the task:
 3.9e-5 m on the same circle, seed 0 — but its q̇_r never sees the encoder, so under 1e-4 rad encoder noise
 its torque variation is 4.4 N·m per env step against 1700 (the K x̃ part's backward difference amplifies
 the noise by K/dt). The integral action winds up where the arm cannot follow: blocked by the obstacle

@@ -28,7 +28,7 @@ def _run(code: str, **env) -> subprocess.CompletedProcess:
 def test_evaluate_off_a_terminal_prints_one_progress_line_per_group_before_the_table(tmp_path):
     code = ("import sys; from robot_envs.cli import main; "
             "main(['evaluate', '--env', 'joint', '--controllers', 'pd_gravity,computed_torque', '--robots', 'panda', "
-            f"'--cases', 'nominal,regulation', '--seeds', '0,1', '--episode-seconds', '0.3', '--workers', '2', '--no-plot', '--out', {str(tmp_path)!r}])")
+            f"'--cases', 'nominal,regulation', '--seeds', '100,101', '--episode-seconds', '0.3', '--workers', '2', '--no-plot', '--out', {str(tmp_path)!r}])")
     environ = {k: v for k, v in os.environ.items() if k != "ROBOT_ENVS_PROGRESS"}
     # stderr merged into stdout, as in `robot-envs evaluate > log 2>&1`: the order is the order a user reads.
     out = subprocess.run([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
@@ -43,7 +43,8 @@ def test_evaluate_off_a_terminal_prints_one_progress_line_per_group_before_the_t
     groups = {re.search(r"\] (.*): done$", lines[i]).group(1) for i in progress}
     assert groups == {f"panda {case} {c}" for case in ("nominal", "regulation") for c in ("pd_gravity", "computed_torque")}
     counts = sorted(int(re.search(r"\[(\d+)/8 episodes", lines[i]).group(1)) for i in progress)
-    assert counts[-1] == 8 and all(c % 2 == 0 for c in counts)
+    # Episodes finish out of group order on 2 workers: when the k-th group completes, at least 2k episodes have.
+    assert counts[-1] == 8 and all(c >= 2 * (k + 1) for k, c in enumerate(counts))
     assert all("elapsed, ETA" in lines[i] for i in progress)
     assert "pybullet build time" not in out.stdout  # not in the parent, not in the two workers
 
