@@ -11,7 +11,7 @@ q̃ ≈ c·dt·q̄̈ is measured by least squares over joints and env steps and 
   adaptive         σ̇ = −B⁻¹K_D σ − (dt/2)Λq̈, q̃̇ = σ − Λq̃ − (dt/2)q̈ (Slotine–Li; statically −(dt/2)(Λ⁻¹ + K_D⁻¹B)q̄̈).
 "static" is the quasi-static lag; "dynamic" integrates the loop's linear ODE along the reference (B at q̄).
 
-Usage: python scripts/dt_sweep.py   (Panda, exact model: RMS error of computed_torque per physics dt on seed 0,
+Usage: python scripts/dt_sweep.py   (Panda, exact model: RMS error of computed_torque per physics dt on seed 100,
 then c measured vs predicted per controller and dt on the evaluation seeds)
 """
 
@@ -26,7 +26,7 @@ from robot_envs.seeds import EVALUATION_SEEDS
 MODEL_BASED = ("computed_torque", "feedforward", "robust", "adaptive")
 
 
-def rms_error(physics_dt: float, seed: int = 0, seconds: float = 10.0) -> float:
+def rms_error(physics_dt: float, seed: int = EVALUATION_SEEDS[0], seconds: float = 10.0) -> float:
     env = gym.make("robot_envs/JointTracking-v0", controller="computed_torque", physics_dt=physics_dt,
                    episode_seconds=seconds, disable_env_checker=True)
     env.reset(seed=seed)
