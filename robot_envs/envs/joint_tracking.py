@@ -49,7 +49,7 @@ class JointTrackingEnv(ArmEnv):
     r = −error_weight · RMS(q̄ − q) / error_scale − action_weight · ‖a‖² / n, at the end of the step (true q;
     RMS over the n joints; a the clipped action, i.e. the residual — or the raw torque — as a fraction of
     its bound). A step that ends unstable gets r = −unstable_penalty instead. With the defaults the
-    computed-torque baseline earns about −0.007 per step and pd_gravity about −1.3 (Panda).
+    computed-torque baseline earns about −0.006 per step and pd_gravity about −0.9 (Panda, seeds 100–102).
 
     ## Starting State
     On the reference: q(0) = q̄(0), q̇(0) = q̄̇(0); `reset(options={"initial_error": e})` starts at
