@@ -21,17 +21,26 @@ the noise by K/dt). The integral action winds up where the arm cannot follow: bl
 sphere (obstacle=True, cycles 2, seed 0), the unbounded q_r ran 1.36 rad ahead of q (clik_dls; clik_pinv
 1.34), the torque at the effort limits and the joints at 2.8× (1.15×) their speed limits when the arm slid
 off. The classic CLIK does not wind up, but its reference goes through the sphere: 0.33 rad of gap there.
-Hence the anti-windup: the next q_r is held within ±0.05 rad of q (per joint, like the joint-limit clamp),
-and a held joint's reference is a position only — no velocity or acceleration feed-forward (back-calculating
-q̇_r as the held reference's velocity feeds the measured q̇, and its difference q̈, back: it cancels the
-damping, the joints reached 3.1× (clik_pinv) and 3.6× (clik_dls) their speed limits and clik_augmented
-diverged; holding the position but keeping q̇_r left clik_pinv at 1.02×, clik_augmented at 1.09×). Held, the gap stays ≤ 0.051 rad and the joints ≤ 0.77× their limits
-in that case on seeds 0–3 and 100–102; with 0.02 rad clik_pinv reached 1.48×. Free of contact and of the
-joint limits the bound never acts — the largest gap there, 0.047 rad, is the obstacle objective's start on
-tuning seed 1 (0.040 on seed 102), under 1e-4 rad encoder noise 4e-4 — so the free-space and noisy results
-are unchanged, bit for bit. It does act in a large correction: regulating from 8.7 cm away, K x̃ = 5 m/s
-runs q_r ahead; held, clik_pinv settles in 1.5–1.6 s at ≤ 0.69× the velocity limits (unbounded: 0.9 s at
-up to 2.1×; seeds 100–102).
+Hence the anti-windup, in three parts. (1) The correction K x̃ is capped in norm at 0.6 m/s and 3 rad/s
+(`max_correction_speed`, `max_correction_rate`; at K = 60 s⁻¹ they act beyond 1 cm and 0.05 rad of error), so
+a large offset or a stall does not command metres per second. (2) The next q_r is kept within ±0.05 rad of q
+(`tracking_gap_bound`): a joint whose step would leave the band is held at its edge, and a held joint's
+reference is a position only — no velocity or acceleration feed-forward (back-calculating q̇_r as the held
+reference's velocity feeds the measured q̇, and its difference q̈, back: it cancels the damping, the joints
+reached 3.1× (clik_pinv) and 3.6× (clik_dls) their speed limits and clik_augmented diverged). (3) Holding joints
+one by one bends the step's direction; where it bends the task motion J δq_r by more than 60°
+(HOLD_MIN_COSINE), the whole step is scaled instead by the largest factor that keeps every joint in the band,
+and no joint gets feed-forward: per-joint holding alone drove the iiwa's hand 1.4 m away in the regulation
+case under `clik_weighted` (W = B puts the correction on the light wrist; held, the rest moved the wrong way),
+at 6.8× its speed limits. The joint range stays a per-joint clamp of its own. Blocked by the sphere
+(obstacle=True, cycles 2, seeds 0, 100–102), clik_pinv and clik_dls keep the gap ≤ 0.052 rad and the joints
+≤ 0.67× their limits (`python scripts/clik_windup.py clik_dls,clik_pinv 0,100,101,102`); where the blocked
+joint's step keeps pointing into the sphere the reference stalls there instead of pushing through (the arm
+stays at the sphere for the rest of the lap on seed 0: a bounded contact force, the price of not winding up).
+Free of contact and of the joint limits the band never acts on the default circle (largest gap 0.047 rad,
+the obstacle objective's start on tuning seed 1), so the free-space and noisy results are unchanged, bit for
+bit. It acts in large corrections (regulation from 8.7 cm away) and at the out-of-reach singularity, where it
+now keeps the undamped clik_pinv from diverging (it still passes 4× its speed limits there: J† spikes q̇_r).
 """
 
 from __future__ import annotations
@@ -50,6 +59,8 @@ from robot_envs.model.kinematics import joint_limit_objective, manipulability
 
 Vector = Optional[Sequence[float]]
 TASK_FEEDBACK = ("measured", "reference")
+#: Anti-windup: holding joints one by one may bend the task motion J δq_r by at most this angle's cosine (60°).
+HOLD_MIN_COSINE = 0.5
 
 
 @dataclass(frozen=True)
@@ -63,7 +74,9 @@ class CLIKGains:
     fast, e.g. during large corrections); tracking_gap_bound (rad): anti-windup, q_r is held within this of q
     per joint (see the module docstring; `info["controller"]["tracking_gap"]` is ‖q_r − q‖∞ and
     `reference_held` whether a joint is held); task_feedback: "measured" (x̃ on the measured pose, default) or
-    "reference" (the notes' classic CLIK: x̃, J and the redundancy terms on q_r's own kinematics)."""
+    "reference" (the notes' classic CLIK: x̃, J and the redundancy terms on q_r's own kinematics);
+    max_correction_speed (m/s), max_correction_rate (rad/s): caps on the norms of the linear and angular parts
+    of the correction K x̃ (at K = 60 s⁻¹ they act beyond 1 cm and 0.05 rad of error)."""
 
     omega_n: Optional[float] = None
     zeta: Optional[float] = None
@@ -73,6 +86,8 @@ class CLIKGains:
     velocity_fraction: float = 1.0
     differentiate_feedback: bool = True
     tracking_gap_bound: float = 0.05
+    max_correction_speed: float = 0.6
+    max_correction_rate: float = 3.0
     task_feedback: str = "measured"
 
 
@@ -105,6 +120,9 @@ class _CLIK(BaseController):
         if self.gains.task_feedback not in TASK_FEEDBACK:
             raise ValueError(f"unknown task_feedback '{self.gains.task_feedback}'; choose one of: {', '.join(TASK_FEEDBACK)}")
         self.measured_feedback = self.gains.task_feedback == "measured"
+        self.correction_cap = (float(self.gains.max_correction_speed), float(self.gains.max_correction_rate))
+        if not min(self.correction_cap) > 0:
+            raise ValueError(f"max_correction_speed and max_correction_rate must be > 0, got {self.correction_cap}")
 
     def reset(self) -> None:
         super().reset()
@@ -128,6 +146,13 @@ class _CLIK(BaseController):
         task[:3, 0] = reference.p - p
         task[3:, 0] = pin.log3(reference.R @ R.T)
         task[:, 0] *= self.k
+        # The correction K x̃ is capped in norm (linear, angular): after a large offset or a stall in contact the
+        # feedback would otherwise command metres per second, and the reference released from the anti-windup
+        # band would overshoot the joints' speed limits.
+        for block, cap in ((task[:3, 0], self.correction_cap[0]), (task[3:, 0], self.correction_cap[1])):
+            norm = float(np.sqrt(block @ block))
+            if norm > cap:
+                block *= cap / norm
         task[:, 0] += reference.v
         task[:, 1] = reference.v
         both = self.joint_velocity(q_task, J, task)
@@ -139,21 +164,40 @@ class _CLIK(BaseController):
             self.diagnostics["velocity_scale"] = scale = 1.0 / ratio if ratio > 1 else 1.0
             qd_r, qd_ff = qd_r * scale, qd_ff * scale
         # Anti-windup: the next q_r stays within ±tracking_gap_bound of q and inside the joint range (past a
-        # limit K_P(q_r − q) would wind up against PyBullet's limit constraint). A held joint's reference is a
-        # position only, with no velocity or acceleration feed-forward: the velocity of the held reference is
-        # the measured q̇, and feeding it back would cancel the damping and close an algebraic loop on q̈.
+        # limit K_P(q_r − q) would wind up against PyBullet's limit constraint). A joint whose step would leave the
+        # band is held at its edge, and a held joint's reference is a position only, with no velocity or
+        # acceleration feed-forward: the velocity of the held reference is the measured q̇, and feeding it back
+        # would cancel the damping and close an algebraic loop on q̈. Holding joints one by one bends the step's
+        # direction; where it bends the task motion J δq_r by more than 60° (the iiwa's weighted inverse puts the
+        # correction on the light wrist: held, the rest drove the hand 1.4 m away), the whole step is scaled
+        # instead by the largest s ≤ 1 that keeps every joint in the band, which keeps its direction.
         gap = self.gap_bound
-        q_next = q_r + self.dt * qd_r
-        held = np.minimum(np.maximum(q_next, np.maximum(q - gap, self._lower)), np.minimum(q + gap, self._upper))
+        lo, hi = q - gap, q + gap
+        base = np.minimum(np.maximum(q_r, lo), hi)
+        step = self.dt * qd_r
+        q_next = base + step
+        held = np.minimum(np.maximum(q_next, lo), hi)
         bound = held != q_next
+        scaled = False
+        if bound.any():
+            wanted, kept = J @ step, J @ (held - base)
+            if wanted @ kept < HOLD_MIN_COSINE * np.sqrt((wanted @ wanted) * (kept @ kept)):
+                room = np.where(step > 0, hi - base, base - lo)
+                held = base + step * float(np.min(room[bound] / np.abs(step[bound])))
+                bound[:], scaled = True, True
+        # The joint range is a clamp of its own, per joint (it must not freeze the other joints' reference).
+        limited = np.minimum(np.maximum(held, self._lower), self._upper)
+        bound |= limited != held
+        held = limited
         self.diagnostics["tracking_gap"] = float(np.max(np.abs(q_r - q)))
-        self.diagnostics["reference_held"] = active = bool(bound.any())
+        self.diagnostics["reference_held"] = active = bool(bound.any() or np.any(base != q_r))
+        self.diagnostics["reference_scaled"] = scaled
         if self.gains.differentiate_feedback:
             qd_ff = qd_r
         qdd_r = np.zeros(self.n) if self.qd_ff is None else (qd_ff - self.qd_ff) / self.dt
         if active:
             qd_r, qdd_r = np.where(bound, 0.0, qd_r), np.where(bound, 0.0, qdd_r)
-        y = qdd_r + self.kd_joint * (qd_r - qd) + self.kp_joint * (q_r - q)
+        y = qdd_r + self.kd_joint * (qd_r - qd) + self.kp_joint * (base - q)
         tau = pin.rnea(self._model, self._data, q, qd, y)
         self.qd_r, self.qd_ff = qd_r, qd_ff
         self.q_r = held

@@ -291,7 +291,7 @@ def test_osc_pd_gravity_regulates_and_comes_to_rest_within_5_s(env_factory):
     assert ok[-1] and settled <= 5.0, settled
 
 
-def test_leaving_the_workspace_dls_stays_bounded_and_pinv_is_truncated_as_unstable(env_factory):
+def test_leaving_the_workspace_dls_stays_bounded_and_pinv_fails(env_factory):
     with pytest.warns(UserWarning, match="no reachable placement"):
         dls = run(env_factory(controller="clik_dls", **OUT_OF_REACH))
     limit = 2.175  # every Panda arm joint's velocity limit ≥ this
@@ -301,8 +301,11 @@ def test_leaving_the_workspace_dls_stays_bounded_and_pinv_is_truncated_as_unstab
     assert any(i["controller"]["damping"] > 0 for i in dls[1:])
     with pytest.warns(UserWarning):
         pinv = run(env_factory(controller="clik_pinv", **OUT_OF_REACH))
-    assert pinv[-1]["unstable"] and len(pinv) - 1 < 1000
-    assert np.isinf(pinv[-1]["position_error"]) and np.all(np.isfinite(series(pinv[:-1], "q")))
+    # The undamped pseudo-inverse fails at the stretched-arm singularity: J† spikes q̇_r there. The anti-windup
+    # band keeps it from diverging (it was truncated as unstable before the band), but the joints pass 4× their
+    # limits (measured 4.5× on the Panda's 2.175 rad/s joints, where DLS stays within 1×).
+    assert not pinv[-1]["unstable"] and np.all(np.isfinite(series(pinv, "q")))
+    assert np.abs(series(pinv, "qd")).max() >= 4 * limit
 
 
 def test_feedback_free_acceleration_feedforward_tames_encoder_noise(env_factory):

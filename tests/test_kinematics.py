@@ -267,27 +267,52 @@ def test_augmented_holds_the_arm_angle_and_damps_at_algorithmic_singularities(mo
     assert np.isfinite(huge.qd_r).all()
 
 
-def test_clik_anti_windup_holds_the_reference_near_q_with_no_feed_forward_on_the_held_joint(model):
-    """One call against the law by hand: joint 2's reference 0.2 rad ahead of q is held at q + 0.05 with
-    q̇_r = q̈_r = 0 there; the free joints keep q̇_r = J†(x̄̇ + K x̃) and q_r + dt q̇_r."""
+def _anti_windup_by_hand(model, q, qd, q_r, xd, omega_n, gap=0.05, dt=1e-3):
+    """The anti-windup law written out: pull q_r into q ± gap, hold the joints whose step leaves the band, or —
+    where holding bends the task motion J δq by more than 60° — scale the whole step; held joints (all, when
+    scaled) get no feed-forward. Returns (next q_r, y, scaled). x̃ = 0 on the measured pose; first call: q̈_r = 0."""
+    J = model.jacobian(q)
+    qd_r = J.T @ np.linalg.solve(J @ J.T, xd)
+    base = np.clip(q_r, q - gap, q + gap)
+    step = dt * qd_r
+    held = np.clip(base + step, q - gap, q + gap)
+    bound = held != base + step
+    scaled = False
+    wanted, kept = J @ step, J @ (held - base)
+    if bound.any() and wanted @ kept < 0.5 * np.linalg.norm(wanted) * np.linalg.norm(kept):
+        s = min((q[i] + gap - base[i] if step[i] > 0 else base[i] - (q[i] - gap)) / abs(step[i]) for i in np.nonzero(bound)[0])
+        held, bound, scaled = base + s * step, np.ones_like(bound), True
+    qd_ref = np.where(bound, 0.0, qd_r)
+    kp, kd = omega_n**2, 2 * omega_n
+    return held, kd * (qd_ref - qd) + kp * (base - q), scaled
+
+
+@pytest.mark.parametrize("scaled", [False, True])
+def test_clik_anti_windup_holds_or_scales_the_reference_near_q(model, scaled):
+    """One call against the law by hand (_anti_windup_by_hand). The reference runs 0.2 rad ahead of q in the
+    direction of its own step: on joint 2 alone, which is then pulled back to q + 0.05 and held while the task
+    motion keeps its direction; or on every joint but the one that moves least, where holding them would leave
+    a task motion more than 60° off, so the whole step is scaled instead."""
     rng = np.random.default_rng(11)
     q, qd = random_q(model, rng, 0.2), rng.normal(scale=0.1, size=model.nq)
     xd = np.array([0.05, -0.02, 0.03, 0.1, -0.05, 0.02])
+    J = model.jacobian(q)
+    direction = np.sign(J.T @ np.linalg.solve(J @ J.T, xd))
+    ahead = np.zeros(model.nq)
+    if scaled:
+        ahead[:] = 0.2 * direction
+        ahead[np.argmin(np.abs(J.T @ np.linalg.solve(J @ J.T, xd)))] = 0.0
+    else:
+        ahead[2] = 0.2 * direction[2]
     ctrl = CLIKPseudoInverse(model, 1e-3)
-    ctrl.q_r = q.copy()
-    ctrl.q_r[2] += 0.2
+    ctrl.q_r = q + ahead
     q_r = ctrl.q_r.copy()
     tau = ctrl(JointState(q, qd, 0.0), _reference(model, q, xd))
-    J = model.jacobian(q)
-    qd_r = J.T @ np.linalg.solve(J @ J.T, xd)  # x̃ = 0 on the measured pose
-    expected_next = q_r + 1e-3 * qd_r
-    expected_next[2] = q[2] + 0.05
+    expected_next, y, expected_scaled = _anti_windup_by_hand(model, q, qd, q_r, xd, omega_n=ctrl.spec.omega_n)
+    assert expected_scaled is scaled and ctrl.diagnostics["reference_scaled"] is scaled
     np.testing.assert_allclose(ctrl.q_r, expected_next, atol=1e-12)
-    qd_ref = qd_r.copy()
-    qd_ref[2] = 0.0
-    kp, kd = ctrl.spec.omega_n**2, 2 * ctrl.spec.zeta * ctrl.spec.omega_n
-    y = kd * (qd_ref - qd) + kp * (q_r - q)  # q̈_r = 0: the first call has no previous q̇_r, the held joint none at all
     np.testing.assert_allclose(tau, model.inverse_dynamics(q, qd, y), atol=1e-9)
+    assert np.all(np.abs(ctrl.q_r - q) <= 0.05 + 1e-12)
     assert ctrl.diagnostics["tracking_gap"] == pytest.approx(0.2) and ctrl.diagnostics["reference_held"] is True
 
 
