@@ -159,8 +159,12 @@ def cartesian_bars_table(rows, episodes, bench, robot="panda") -> str:
     ok = dls["unstable"] == 0 and dls["worst_max_speed_ratio"] <= 1.0
     lines.append(f"| out of reach: `clik_dls` bounded, joint speeds within limits (max ǀq̇ǀ/limit; min w) | "
                  f"{dls['worst_max_speed_ratio']:.3f}; {_fmt(dls['worst_min_manipulability'])} | {'yes' if ok else 'NO'} |")
-    lines.append(f"| out of reach: `clik_pinv` truncated with `unstable`; non-finite observations in the whole grid | "
-                 f"{pv['unstable']}/{pv['episodes']} unstable; {nonfinite} | {'yes' if pv['unstable'] == pv['episodes'] and nonfinite == 0 else 'NO'} |")
+    # The undamped pseudo-inverse must fail at the singularity — truncated as unstable, or (held by the anti-windup
+    # band since the windup fix) past its speed limits — and no observation anywhere may be non-finite.
+    failed = pv["unstable"] == pv["episodes"] or (pv["worst_max_speed_ratio"] or 0) > 1.0
+    lines.append(f"| out of reach: the undamped `clik_pinv` fails (unstable, or max ǀq̇ǀ/limit > 1); non-finite observations in the whole grid | "
+                 f"{pv['unstable']}/{pv['episodes']} unstable, max ǀq̇ǀ/limit {_fmt(pv['worst_max_speed_ratio'])}; {nonfinite} | "
+                 f"{'yes' if failed and nonfinite == 0 else 'NO'} |")
     if bench:
         lines.append(f"| bench (reported, no bar): `clik_pinv` env / bare physics | {max(b['ratio_env_to_bare'] for _, b in bench):.2f}× (worst run) | – |")
     return "\n".join(lines)
