@@ -1,0 +1,397 @@
+"""Every baseline's control law, one call at a time, against the law written out here from model quantities
+(B, C, g, J, J̇q̇ of the Pinocchio model, each checked independently in test_model / test_kinematics).
+
+Each test puts the state off the reference (q̃, q̃̇ ≠ 0, q̇ ≠ 0) and passes every gain explicitly, so a wrong
+sign, a gain off by a factor, a missing term or a term taken at the wrong point (q instead of q̄, q̇_r instead
+of q̇, …) changes τ by far more than the tolerance (printed as the `margin` of each test). No simulator: this
+file runs in about a second, and is the per-mutant test set of scripts/mutation.sh.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import baselines
+from robot_envs.control import CartesianReference, JointReference, JointState
+from robot_envs.model import RobotModel
+
+DT = 1e-3
+#: Round-off of one law written two ways (Pinocchio's RNEA vs B q̈ + C q̇ + g): measured ≤ 2e-13 N·m.
+ATOL = 1e-9
+
+
+@pytest.fixture(scope="module", params=["panda", "kuka_iiwa"])
+def model(request) -> RobotModel:
+    return RobotModel.from_urdf(request.param)
+
+
+def _off_reference(model, seed=0):
+    """(state, reference): q, q̇ random near home, q̄ = q + q̃ with q̃ ~ 0.1 rad, q̄̇ ≠ q̇, q̄̈ ≠ 0."""
+    rng = np.random.default_rng(seed)
+    n = model.nq
+    q = np.clip(model.home + rng.uniform(-0.3, 0.3, n), model.lower + 0.2, model.upper - 0.2)
+    qd = rng.uniform(-1.0, 1.0, n)
+    ref = JointReference(q + rng.uniform(-0.1, 0.1, n), qd + rng.uniform(-0.5, 0.5, n), rng.uniform(-2.0, 2.0, n))
+    return JointState(q, qd, 0.0), ref
+
+
+def _per_joint(model, low, high, seed=1):
+    """Distinct per-joint gains, so that a gain applied to the wrong joint or error shows."""
+    return np.random.default_rng(seed).uniform(low, high, model.nq)
+
+
+def _check(got, expected, wrong):
+    """got == expected to ATOL, and the law's nearest wrong variants are far from it (the test can fail)."""
+    np.testing.assert_allclose(got, expected, rtol=0, atol=ATOL)
+    for name, value in wrong.items():
+        margin = np.abs(value - expected).max()
+        assert margin > 1e3 * ATOL, f"the test cannot tell the law from '{name}' (differ by {margin:.3g})"
+
+
+def _n(model, q, qd):
+    return model.coriolis_matrix(q, qd) @ qd + model.gravity(q)
+
+
+# -- joint space ------------------------------------------------------------------------------------------
+def test_pid_law_and_its_integral(model):
+    kp, ki, kd = _per_joint(model, 50, 200, 1), _per_joint(model, 10, 40, 2), _per_joint(model, 5, 20, 3)
+    ctrl = baselines.make("pid", model, DT, kp=kp, ki=ki, kd=kd)
+    integral = np.zeros(model.nq)
+    for seed in range(3):
+        state, ref = _off_reference(model, seed)
+        e, ed = ref.q - state.q, ref.qd - state.qd
+        integral = integral + e * DT  # rectangular rule, the current error included
+        _check(ctrl(state, ref), kp * e + ki * integral + kd * ed, {"no integral": kp * e + kd * ed})
+
+
+def test_pi_cascade_law(model):
+    kp, kv, ki = _per_joint(model, 5, 10, 1), _per_joint(model, 5, 20, 2), _per_joint(model, 10, 40, 3)
+    k_ff = 0.7
+    ctrl = baselines.make("pi_cascade", model, DT, kp=kp, kv=kv, ki=ki, k_ff=k_ff)
+    integral = np.zeros(model.nq)
+    for seed in range(3):
+        state, ref = _off_reference(model, seed)
+        ve = kp * (ref.q - state.q) + k_ff * ref.qd - state.qd
+        integral = integral + ve * DT
+        _check(ctrl(state, ref), kv * ve + ki * integral, {"k_ff = 1": kv * (ve + 0.3 * ref.qd) + ki * integral})
+
+
+def test_feedforward_law_is_computed_on_the_desired_trajectory(model):
+    kp, kd = _per_joint(model, 50, 200, 1), _per_joint(model, 5, 20, 2)
+    ctrl = baselines.make("feedforward", model, DT, kp=kp, kd=kd)
+    state, ref = _off_reference(model)
+    B, C, g = model.inertia_matrix(ref.q), model.coriolis_matrix(ref.q, ref.qd), model.gravity(ref.q)
+    pd = kp * (ref.q - state.q) + kd * (ref.qd - state.qd)
+    expected = B @ ref.qdd + C @ ref.qd + g + pd
+    _check(ctrl(state, ref), expected, {
+        "−C q̄̇": B @ ref.qdd - C @ ref.qd + g + pd,
+        "on the measured state": model.inverse_dynamics(state.q, state.qd, ref.qdd) + pd,
+    })
+
+
+def test_pd_gravity_law(model):
+    kp, kd = _per_joint(model, 50, 200, 1), _per_joint(model, 5, 20, 2)
+    ctrl = baselines.make("pd_gravity", model, DT, kp=kp, kd=kd)
+    state, ref = _off_reference(model)
+    pd = kp * (ref.q - state.q) + kd * (ref.qd - state.qd)
+    _check(ctrl(state, ref), model.gravity(state.q) + pd, {"g(q̄)": model.gravity(ref.q) + pd,
+                                                           "−K_D q̇": model.gravity(state.q) + kp * (ref.q - state.q) - kd * state.qd})
+
+
+def test_computed_torque_law(model):
+    kp, kd = _per_joint(model, 100, 400, 1), _per_joint(model, 20, 40, 2)
+    ctrl = baselines.make("computed_torque", model, DT, kp=kp, kd=kd)
+    state, ref = _off_reference(model)
+    y = ref.qdd + kd * (ref.qd - state.qd) + kp * (ref.q - state.q)
+    B = model.inertia_matrix(state.q)
+    _check(ctrl(state, ref), B @ y + _n(model, state.q, state.qd), {"B(q̄)": model.inertia_matrix(ref.q) @ y + _n(model, state.q, state.qd),
+                                                                     "no C q̇": B @ y + model.gravity(state.q)})
+
+
+def _robust_z(kp, kd, lam, e, ed):
+    """z = DᵀQξ with HᵀQ + QH = −P solved by hand for the scalar error dynamics of one joint
+    (H = [0 1; −k_P −k_D], P = diag(1, p₂), p₂ = (k_D − λ)/(λ k_P)): q₁₂ = 1/(2k_P), q₂₂ = (q₁₂ + p₂/2)/k_D."""
+    p2 = (kd - lam) / (lam * kp)
+    q12 = 1.0 / (2.0 * kp)
+    q22 = (q12 + p2 / 2.0) / kd
+    return q12 * e + q22 * ed, q22
+
+
+@pytest.mark.parametrize("inside", [False, True], ids=["outside-layer", "inside-layer"])
+def test_robust_law(model, inside):
+    omega_n, zeta, rho, lam, layer = 14.0, 1.1, 3.0, 9.0, 0.3
+    ctrl = baselines.make("robust", model, DT, omega_n=omega_n, zeta=zeta, rho=rho, sliding_slope=lam, layer_gain_dt=layer)
+    kp, kd = omega_n**2, 2 * zeta * omega_n
+    state, ref = _off_reference(model)
+    if inside:  # a tiny error: ‖z‖ < ε, where w = ρ z / ε
+        ref = JointReference(state.q + 1e-6 * (ref.q - state.q), state.qd + 1e-6 * (ref.qd - state.qd), ref.qdd)
+    e, ed = ref.q - state.q, ref.qd - state.qd
+    z, q22 = _robust_z(kp, kd, lam, e, ed)
+    eps = rho * q22 * DT / layer
+    assert (np.linalg.norm(z) < eps) == inside
+    w = rho * z / max(np.linalg.norm(z), eps)
+    B, n = model.inertia_matrix(state.q), _n(model, state.q, state.qd)
+    y = ref.qdd + kd * ed + kp * e
+    _check(ctrl(state, ref), B @ (y + w) + n, {"w = 0": B @ y + n, "−w": B @ (y - w) + n})
+
+
+@pytest.mark.parametrize("normalization", [None, 5.0], ids=["constant-gain", "normalized"])
+def test_adaptive_slotine_li_law_and_update(model, normalization):
+    """τ = B(q)q̈_r + C(q, q̇)q̇_r + g(q) + K_D σ at π̂ = π₀ (so Yπ̂ is the model's), then one update
+    π̂ ← π̂ + γ dt Yᵀσ / (1 + ‖Y‖²_F/ν²), and the next τ uses the updated π̂."""
+    omega_n, zeta, gamma = 11.0, 1.2, 7.0
+    ctrl = baselines.make("adaptive", model, DT, omega_n=omega_n, zeta=zeta, adaptation_rate=gamma,
+                          normalization=normalization, freeze_on_saturation=False)
+    state, ref = _off_reference(model)
+    q, qd = state.q, state.qd
+    lam, kd = omega_n, (2 * zeta - 1) * omega_n * np.diag(model.inertia_matrix(model.home))
+    e, ed = ref.q - q, ref.qd - qd
+    qd_r, qdd_r, sigma = ref.qd + lam * e, ref.qdd + lam * ed, ed + lam * e
+    B, C, g = model.inertia_matrix(q), model.coriolis_matrix(q, qd), model.gravity(q)
+    expected = B @ qdd_r + C @ qd_r + g + kd * sigma
+    _check(ctrl(state, ref), expected, {
+        "C(q, q̇_r)": B @ qdd_r + model.coriolis_matrix(q, qd_r) @ qd_r + g + kd * sigma,
+        "K_D σ missing": B @ qdd_r + C @ qd_r + g,
+    })
+    y = model.slotine_li_regressor(q, qd, qd_r, qdd_r)
+    np.testing.assert_allclose(y @ ctrl.pi0, expected - kd * sigma, rtol=0, atol=ATOL)  # the Y the update uses
+    gain = gamma * DT / (1.0 + (0.0 if normalization is None else np.sum(y * y) / normalization**2))
+    step = gain * (y.T @ sigma)
+    assert np.abs(step).max() > 1e-6
+    np.testing.assert_allclose(ctrl.pi_hat - ctrl.pi0, step, rtol=1e-10, atol=1e-15)
+    # The next call: the torque of the updated estimate, and a second update on top of the first.
+    tau2 = ctrl(state, ref)
+    np.testing.assert_allclose(tau2, y @ (ctrl.pi0 + step) + kd * sigma, rtol=0, atol=ATOL)
+    np.testing.assert_allclose(ctrl.pi_hat - ctrl.pi0, 2 * step, rtol=1e-10, atol=1e-15)
+
+
+def test_adaptive_default_normalization_is_documented(model):
+    """The gains docstring's ν: the update of the default controller is the normalized one with ν = 10
+    (a change of default must change this test and the docs with it)."""
+    ctrl = baselines.make("adaptive", model, DT, freeze_on_saturation=False)
+    assert ctrl.nu == ctrl.gains.normalization
+
+
+# -- CLIK: the kinematic law on the first call, the inner loop on q_r, q̇_r, the clamp ---------------------
+def _pose_reference(model, q, seed=0):
+    """A reference off the current pose by ~2 cm and ~0.05 rad, moving (v̄ ≠ 0)."""
+    rng = np.random.default_rng(seed)
+    p, R = model.forward_kinematics(q)
+    return CartesianReference(p + rng.uniform(-0.02, 0.02, 3), pin.exp3(rng.uniform(-0.05, 0.05, 3)) @ R,
+                              rng.uniform(-0.1, 0.1, 6), rng.uniform(-0.5, 0.5, 6))
+
+
+def _pose_error(model, q, ref):
+    p, R = model.forward_kinematics(q)
+    return np.concatenate([ref.p - p, pin.log3(ref.R @ R.T)])
+
+
+def _clik_state(model, seed=0):
+    rng = np.random.default_rng(seed)
+    q = np.clip(model.home + rng.uniform(-0.2, 0.2, model.nq), model.lower + 0.1, model.upper - 0.1)
+    return JointState(q, rng.uniform(-0.3, 0.3, model.nq), 0.0)
+
+
+def _inner_loop(model, omega_n, zeta, q, qd, q_r, qd_r, qdd_r):
+    """τ = B(q)(q̈_r + K_D(q̇_r − q̇) + K_P(q_r − q)) + n(q, q̇), K_P = ω_n², K_D = 2ζω_n."""
+    y = qdd_r + 2 * zeta * omega_n * (qd_r - qd) + omega_n**2 * (q_r - q)
+    return model.inertia_matrix(q) @ y + _n(model, q, qd)
+
+
+def _weighted_pinv(J, W):
+    wi = np.linalg.inv(W)
+    return wi @ J.T @ np.linalg.inv(J @ wi @ J.T)
+
+
+CLIK_INVERSES = {
+    "clik_pinv": ({}, lambda model, q, J: np.linalg.pinv(J)),
+    "clik_weighted": ({}, lambda model, q, J: _weighted_pinv(J, model.inertia_matrix(q))),
+    "clik_weighted_diag": ({"weights": [3.0, 2.0, 1.5, 1.0, 0.5, 0.4, 0.2]}, lambda model, q, J: _weighted_pinv(J, np.diag([3.0, 2.0, 1.5, 1.0, 0.5, 0.4, 0.2]))),
+    "clik_dls": ({"limit_velocity": False, "manipulability_threshold": 1.0, "damping_max": 0.2},
+                 lambda model, q, J: J.T @ np.linalg.inv(J @ J.T + 0.2**2 * (1 - np.linalg.det(J @ J.T)) * np.eye(6))),
+}
+
+
+@pytest.mark.parametrize("variant", list(CLIK_INVERSES))
+def test_clik_first_call_law(model, variant):
+    """On the first call q_r = q, so x̃ at q_r and at q coincide: q̇_r = G(q)(x̄̇ + K x̃), τ = B K_D(q̇_r − q̇) + n
+    (q̈_r = 0, q_r − q = 0); then q_r = q + dt q̇_r."""
+    extra, inverse = CLIK_INVERSES[variant]
+    omega_n, zeta, k = 13.0, 0.9, 37.0
+    name = "clik_weighted" if variant == "clik_weighted_diag" else variant
+    ctrl = baselines.make(name, model, DT, omega_n=omega_n, zeta=zeta, k=k, **extra)
+    state = _clik_state(model)
+    ref = _pose_reference(model, state.q)
+    J = model.jacobian(state.q)
+    x_err = _pose_error(model, state.q, ref)
+    qd_r = inverse(model, state.q, J) @ (ref.v + k * x_err)
+    tau = ctrl(state, ref)
+    np.testing.assert_allclose(ctrl.qd_r, qd_r, rtol=0, atol=1e-9)
+    wrong_k = inverse(model, state.q, J) @ (ref.v + 0.5 * k * x_err)
+    assert np.abs(wrong_k - qd_r).max() > 1e-3
+    _check(tau, _inner_loop(model, omega_n, zeta, state.q, state.qd, state.q, qd_r, 0.0),
+           {"no n(q, q̇)": _inner_loop(model, omega_n, zeta, state.q, state.qd, state.q, qd_r, 0.0) - _n(model, state.q, state.qd)})
+    np.testing.assert_allclose(ctrl.q_r, state.q + DT * qd_r, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("differentiate_feedback", [True, False])
+def test_clik_inner_loop_tracks_its_own_reference(model, differentiate_feedback):
+    """The second call: τ from the controller's own q_r (integrated) and q̇_r (this call's), q̈_r the backward
+    difference of q̇_r (or of its feed-forward part G x̄̇ only) — however q̇_r itself is computed."""
+    omega_n, zeta = 13.0, 0.9
+    ctrl = baselines.make("clik_pinv", model, DT, omega_n=omega_n, zeta=zeta, k=37.0, differentiate_feedback=differentiate_feedback)
+    state = _clik_state(model)
+    ref = _pose_reference(model, state.q)
+    ctrl(state, ref)
+    q_r1, qd_r0 = ctrl.q_r.copy(), ctrl.qd_r.copy()
+    ff0 = np.linalg.pinv(model.jacobian(state.q)) @ ref.v
+    state2 = JointState(state.q + DT * state.qd, state.qd + 0.01, DT)
+    ref2 = CartesianReference(ref.p + DT * ref.v[:3], pin.exp3(DT * ref.v[3:]) @ ref.R, ref.v + DT * ref.a, ref.a)
+    tau = ctrl(state2, ref2)
+    qd_r1 = ctrl.qd_r
+    ff1 = np.linalg.pinv(model.jacobian(state2.q)) @ ref2.v
+    qdd_r = (qd_r1 - qd_r0) / DT if differentiate_feedback else (ff1 - ff0) / DT
+    expected = _inner_loop(model, omega_n, zeta, state2.q, state2.qd, q_r1, qd_r1, qdd_r)
+    _check(tau, expected, {"q̈_r = 0": _inner_loop(model, omega_n, zeta, state2.q, state2.qd, q_r1, qd_r1, 0.0),
+                           "q_r = q": _inner_loop(model, omega_n, zeta, state2.q, state2.qd, state2.q, qd_r1, qdd_r)})
+    np.testing.assert_allclose(ctrl.q_r, q_r1 + DT * qd_r1, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("name", ["clik_pinv", "clik_weighted", "clik_dls", "clik_nullspace", "clik_augmented"])
+def test_clik_residual_is_added_to_qd_r_exactly(model, name):
+    """The residual (rad/s) is added to q̇_r, and so integrated into q_r: with − without = r and dt·r."""
+    kwargs = {"limit_velocity": False} if name == "clik_dls" else {}
+    plain, with_r = (baselines.make(name, model, DT, **kwargs) for _ in range(2))
+    state = _clik_state(model)
+    ref = _pose_reference(model, state.q)
+    r = np.linspace(-0.3, 0.4, model.nq)
+    tau0, tau1 = plain(state, ref), with_r(state, ref, r)
+    np.testing.assert_allclose(with_r.qd_r - plain.qd_r, r, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(with_r.q_r - plain.q_r, DT * r, rtol=0, atol=1e-15)
+    # ... and the inner loop sees it: τ changes by B(q)·(q̈_r + K_D) r on the first call (q̈_r = 0 there).
+    kd = 2 * with_r.spec.zeta * with_r.spec.omega_n
+    np.testing.assert_allclose(tau1 - tau0, model.inertia_matrix(state.q) @ (kd * r), rtol=0, atol=ATOL)
+
+
+@pytest.mark.parametrize("side", ["upper", "lower"])
+def test_clik_reference_is_clamped_to_the_joint_limits(model, side):
+    """q_r never leaves [q_min, q_max]: a joint 1e-4 rad from its limit, pushed towards it at 1 rad/s,
+    has q_r exactly at the limit after one call (the others integrate freely) and stays there."""
+    j = 3
+    sign = 1.0 if side == "upper" else -1.0
+    limit = model.upper[j] if side == "upper" else model.lower[j]
+    q = model.home.copy()
+    q[j] = limit - sign * 1e-4
+    state = JointState(q, np.zeros(model.nq), 0.0)
+    p, R = model.forward_kinematics(q)
+    ref = CartesianReference(p, R, np.zeros(6), np.zeros(6))
+    r = np.zeros(model.nq)
+    r[j] = sign * 1.0
+    ctrl = baselines.make("clik_pinv", model, DT)
+    for _ in range(3):
+        ctrl(state, ref, r)
+        assert ctrl.q_r[j] == limit
+        assert np.all(ctrl.q_r >= model.lower) and np.all(ctrl.q_r <= model.upper)
+    free = np.arange(model.nq) != j
+    first = baselines.make("clik_pinv", model, DT)
+    first(state, ref, r)
+    np.testing.assert_allclose(first.q_r[free], q[free] + DT * first.qd_r[free], rtol=0, atol=1e-15)
+    assert (q[j] + DT * first.qd_r[j] - limit) * sign > 5e-4  # unclamped it would be past the limit
+
+
+def test_clik_velocity_limit_scales_qd_r_uniformly(model):
+    """limit_velocity: q̇_r ← q̇_r / max_i(|q̇_r,i| / (fraction · v_max,i)) when that exceeds 1."""
+    fraction = 0.5
+    plain = baselines.make("clik_pinv", model, DT, k=37.0)
+    limited = baselines.make("clik_pinv", model, DT, k=37.0, limit_velocity=True, velocity_fraction=fraction)
+    state = _clik_state(model)
+    ref = _pose_reference(model, state.q)
+    r = 1.5 * model.velocity_limit  # far beyond half the limits
+    plain(state, ref, r)
+    limited(state, ref, r)
+    ratio = np.max(np.abs(plain.qd_r) / (fraction * model.velocity_limit))
+    assert ratio > 1.5
+    np.testing.assert_allclose(limited.qd_r, plain.qd_r / ratio, rtol=1e-12, atol=0)
+    assert limited.diagnostics["velocity_scale"] == pytest.approx(1.0 / ratio, rel=1e-12)
+
+
+def test_clik_nullspace_adds_the_projected_gradient(model):
+    """q̇_r = J†(x̄̇ + K x̃) + (I − J†J) k₀ ∂w/∂q, ∂w/∂q of the joint-limit objective written out here."""
+    k0, k = 15.0, 37.0
+    ctrl = baselines.make("clik_nullspace", model, DT, objective="joint_limits", k0=k0, k=k)
+    state = _clik_state(model)
+    ref = _pose_reference(model, state.q)
+    J = model.jacobian(state.q)
+    pinv = np.linalg.pinv(J)
+    mid, span = 0.5 * (model.lower + model.upper), model.upper - model.lower
+    grad = -(state.q - mid) / span**2 / model.nq  # ∂/∂q of −1/(2n) Σ((q − q̄)/(q_M − q_m))²
+    qd_r = pinv @ (ref.v + k * _pose_error(model, state.q, ref)) + (np.eye(model.nq) - pinv @ J) @ (k0 * grad)
+    ctrl(state, ref)
+    np.testing.assert_allclose(ctrl.qd_r, qd_r, rtol=0, atol=1e-10)
+    assert np.linalg.norm((np.eye(model.nq) - pinv @ J) @ (k0 * grad)) > 1e-3
+
+
+def test_clik_augmented_solves_the_square_system(model):
+    """Away from singularities [J; J_ψ] q̇_r = [x̄̇ + K x̃; K_ψ(ψ̄ − ψ)], ψ̄ the first call's ψ (so 0 there)."""
+    k = 37.0
+    ctrl = baselines.make("clik_augmented", model, DT, k=k)
+    state = _clik_state(model)
+    ref = _pose_reference(model, state.q)
+    ctrl(state, ref)
+    _, j_psi, _ = model.arm_angle(state.q)
+    rhs = np.r_[ref.v + k * _pose_error(model, state.q, ref), 0.0]
+    np.testing.assert_allclose(np.vstack([model.jacobian(state.q), j_psi]) @ ctrl.qd_r, rhs, rtol=0, atol=1e-9)
+
+
+# -- operational space ------------------------------------------------------------------------------------
+def _osc_state(model, seed=0):
+    rng = np.random.default_rng(seed)
+    q = np.clip(model.home + rng.uniform(-0.4, 0.4, model.nq), model.lower + 0.1, model.upper - 0.1)
+    return JointState(q, rng.uniform(-0.5, 0.5, model.nq), 0.0)
+
+
+def test_osc_inverse_dynamics_law_with_its_null_space_posture_term(model):
+    omega_n, zeta, null_wn = 13.0, 0.9, 4.0
+    posture = model.home + 0.3
+    ctrl = baselines.make("osc_inverse_dynamics", model, DT, omega_n=omega_n, zeta=zeta, null_omega_n=null_wn, posture=posture)
+    state = _osc_state(model)
+    q, qd = state.q, state.qd
+    ref = _pose_reference(model, q)
+    J = model.jacobian(q)
+    pinv = np.linalg.pinv(J)
+    kp, kd = omega_n**2, 2 * zeta * omega_n
+    a = ref.a + kd * (ref.v - J @ qd) + kp * _pose_error(model, q, ref) - model.jacobian_dot_times_qdot(q, qd)
+    y_null = (np.eye(model.nq) - pinv @ J) @ (null_wn**2 * (posture - q) - 2 * zeta * null_wn * qd)
+    B, n = model.inertia_matrix(q), _n(model, q, qd)
+    _check(ctrl(state, ref), B @ (pinv @ a + y_null) + n, {
+        "no null-space term": B @ (pinv @ a) + n,
+        "unprojected posture term": B @ (pinv @ a + null_wn**2 * (posture - q) - 2 * zeta * null_wn * qd) + n,
+        "no J̇q̇": B @ (pinv @ (a + model.jacobian_dot_times_qdot(q, qd)) + y_null) + n,
+    })
+
+
+def test_osc_pd_gravity_law(model):
+    kpp, kpo, kdp, kdo, k_n = 900.0, 60.0, 50.0, 6.0, 7.0
+    ctrl = baselines.make("osc_pd_gravity", model, DT, kp_position=kpp, kp_orientation=kpo, kd_position=kdp,
+                          kd_orientation=kdo, null_damping=k_n)
+    state = _osc_state(model)
+    q, qd = state.q, state.qd
+    ref = _pose_reference(model, q)
+    J, B = model.jacobian(q), model.inertia_matrix(q)
+    kp, kd = np.r_[[kpp] * 3, [kpo] * 3], np.r_[[kdp] * 3, [kdo] * 3]
+    lam = np.linalg.inv(J @ np.linalg.inv(B) @ J.T)
+    task = J.T @ (kp * _pose_error(model, q, ref) - kd * (J @ qd))
+    null = -k_n * (B - J.T @ lam @ J) @ qd
+    _check(ctrl(state, ref), model.gravity(q) + task + null, {"no null damping": model.gravity(q) + task,
+                                                              "+K_D": model.gravity(q) + J.T @ (kp * _pose_error(model, q, ref) + kd * (J @ qd)) + null})
+
+
+@pytest.mark.parametrize("name", ["osc_pd_gravity", "osc_inverse_dynamics"])
+def test_osc_residual_is_added_to_the_torque_exactly(model, name):
+    plain, with_r = (baselines.make(name, model, DT) for _ in range(2))
+    state = _osc_state(model)
+    ref = _pose_reference(model, state.q)
+    r = np.linspace(-3.0, 4.0, model.nq)
+    np.testing.assert_allclose(with_r(state, ref, r) - plain(state, ref), r, rtol=0, atol=1e-12)
