@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# Mutation testing (mutmut 3.x) of the control laws and the envs' step code against the fast oracle tests.
+#
+#   scripts/mutation.sh [baselines|joint|operational|kinematic|envs|all] [--max-children N]
+#
+# Each target names the files mutated and the fast test files run per mutant (never the slow closed-loop
+# bars): mutmut runs, for each mutant, only the selected tests that call the mutated function. The run
+# happens in a scratch copy, runs/mutation/<target>/ (baselines/, robot_envs/, tests/, pyproject.toml and a
+# generated setup.cfg holding the [mutmut] section), so the repository needs no mutmut config and the
+# worktree is never touched. Results: runs/mutation/<target>/summary.txt (score and every surviving mutant
+# with its diff); `cd runs/mutation/<target> && mutmut show <name>` for one mutant.
+# Needs mutmut >= 3.10 in the venv (pip install mutmut); VENV=/path/to/venv overrides ./.venv.
+set -euo pipefail
+
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+venv="${VENV:-$root/.venv}"
+target="${1:-baselines}"
+shift || true
+
+case "$target" in
+  joint)       mutate="baselines/joint.py";       tests="tests/test_laws.py" ;;
+  operational) mutate="baselines/operational.py"; tests="tests/test_laws.py" ;;
+  kinematic)   mutate="baselines/kinematic.py";   tests="tests/test_laws.py tests/test_kinematics.py" ;;
+  baselines)   mutate="baselines/joint.py baselines/operational.py baselines/kinematic.py"
+               tests="tests/test_laws.py tests/test_kinematics.py" ;;
+  envs)        mutate="robot_envs/envs/base.py robot_envs/envs/joint_tracking.py robot_envs/envs/cartesian_tracking.py robot_envs/trajectories.py"
+               tests="tests/test_env_contracts.py" ;;
+  all)         mutate="baselines/joint.py baselines/operational.py baselines/kinematic.py robot_envs/envs/base.py robot_envs/envs/joint_tracking.py robot_envs/envs/cartesian_tracking.py robot_envs/trajectories.py"
+               tests="tests/test_laws.py tests/test_kinematics.py tests/test_env_contracts.py" ;;
+  *) echo "unknown target '$target'; choose one of: joint, operational, kinematic, baselines, envs, all" >&2; exit 2 ;;
+esac
+
+"$venv/bin/python" -c "import mutmut" 2>/dev/null || { echo "mutmut is not installed in $venv: $venv/bin/pip install mutmut" >&2; exit 2; }
+
+work="$root/runs/mutation/$target"
+mkdir -p "$work"
+# A fresh copy of the code and tests; mutmut's cache (mutants/) survives between runs of the same target.
+rm -rf "$work/baselines" "$work/robot_envs" "$work/tests"
+cp -r "$root/baselines" "$root/robot_envs" "$root/tests" "$root/pyproject.toml" "$work/"
+find "$work" -name __pycache__ -prune -exec rm -rf {} +
+{
+  echo "[mutmut]"
+  echo "source_paths ="
+  echo "    baselines/"
+  echo "    robot_envs/"
+  echo "only_mutate ="
+  for f in $mutate; do echo "    $f"; done
+  echo "pytest_add_cli_args_test_selection ="
+  for t in $tests; do echo "    $t"; done
+  echo "    -m"
+  echo "    not slow"
+  echo "pytest_add_cli_args ="
+  echo "    -p"
+  echo "    no:cacheprovider"
+  echo "    -q"
+} > "$work/setup.cfg"
+
+cd "$work"
+start=$(date +%s)
+# PYTHONPATH empty: mutmut puts its mutated copy first on sys.path; nothing else may shadow it.
+PYTHONPATH= "$venv/bin/mutmut" run "$@" || true
+elapsed=$(( $(date +%s) - start ))
+PYTHONPATH= "$venv/bin/mutmut" results --all true > results.txt 2>&1 || true
+{
+  echo "target: $target; mutated: $mutate; tests per mutant: $tests (-m 'not slow'); wall time ${elapsed} s"
+  "$venv/bin/python" - <<'PY'
+import collections, re
+counts = collections.Counter()
+for line in open("results.txt"):
+    m = re.match(r"\s*(\S+): (.+)$", line)
+    if m and "__mutmut_" in m.group(1):
+        counts[m.group(2).strip()] += 1
+total = sum(counts.values())
+killed = counts.get("killed", 0)
+print(", ".join(f"{k}: {v}" for k, v in sorted(counts.items())), f"(total {total})")
+if total:
+    print(f"score (killed / all): {killed}/{total} = {100.0 * killed / total:.1f} %")
+PY
+  echo
+  echo "surviving mutants:"
+  grep -E ": survived$" results.txt | sed -E 's/^\s*//; s/: survived$//' | while read -r name; do
+    echo "== $name"
+    PYTHONPATH= "$venv/bin/mutmut" show "$name" 2>/dev/null | grep -E '^[-+][^-+]' || true
+  done
+} > summary.txt
+head -3 summary.txt
+echo "details: $work/summary.txt"
