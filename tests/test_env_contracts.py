@@ -1,0 +1,323 @@
+"""The envs' contracts, each against an independent oracle, in real PyBullet: the references' derivatives
+(finite differences), the reward terms (written out from `info`, with non-default weights so a hard-coded
+default shows), the residual (a · residual_scale · limit on the same state as a standalone controller call,
+clipped to [-1, 1]), and the sensor and torque noise (statistics of measured − true, drawn from the env's
+`np_random`: independent across steps and seeds, the same per seed). Short runs only (≤ 100 env steps)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import baselines
+from robot_envs.control import CartesianReference, JointReference, JointState
+from robot_envs.envs.cartesian_tracking import CartesianTrackingEnv
+from robot_envs.envs.joint_tracking import JointTrackingEnv
+from robot_envs.model import RobotModel
+from robot_envs.trajectories import TRAJECTORIES, make_trajectory
+
+N = 7
+#: An action with components beyond [-1, 1] in both directions, and inside.
+BIG = np.array([3.0, -5.0, 0.4, -1.01, 2.0, -0.3, 100.0])
+
+
+@pytest.fixture
+def make_env():
+    made = []
+
+    def factory(cls, **kwargs):
+        env = cls(**kwargs)
+        made.append(env)
+        return env
+
+    yield factory
+    for env in made:
+        env.close()
+
+
+# -- references: q̄̇ and q̄̈ are the derivatives of q̄ ---------------------------------------------------------
+@pytest.fixture(scope="module")
+def panda():
+    return RobotModel.from_urdf("panda")
+
+
+@pytest.mark.parametrize("kind", TRAJECTORIES)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_reference_derivatives_match_finite_differences(panda, kind, seed):
+    """Central differences with h = 1e-4 s: the truncation error h²/6·q⃛ is ≤ 1e-7 here (measured ≤ 3e-8 rad/s
+    and ≤ 2e-6 rad/s²), against a speed of ~0.6 rad/s: a q̄̇ off by any factor fails by 5 orders."""
+    traj = make_trajectory(kind, np.random.default_rng(seed), panda.home, panda.lower, panda.upper, 10.0,
+                           velocity_limit=panda.velocity_limit)
+    h = 1e-4
+    t = np.linspace(0.001, 9.999, 4001)
+    q, qd, qdd = traj.sample(t)
+    qp, qdp, _ = traj.sample(t + h)
+    qm, qdm, _ = traj.sample(t - h)
+    assert np.abs(qd).max() > 0.3 and np.abs(qdd).max() > 0.3
+    np.testing.assert_allclose((qp - qm) / (2 * h), qd, rtol=0, atol=3e-7)
+    np.testing.assert_allclose((qdp - qdm) / (2 * h), qdd, rtol=0, atol=2e-5)
+
+
+def test_quintic_passes_its_via_points_with_the_heuristic_velocities_and_zero_acceleration(panda):
+    traj = make_trajectory("quintic", np.random.default_rng(3), panda.home, panda.lower, panda.upper, 10.0)
+    T = traj.segment
+    knots = np.arange(1, len(traj.points) - 1) * T
+    q, qd, qdd = traj.sample(knots)
+    np.testing.assert_allclose(q, traj.points[1:-1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qd, traj.velocities[1:-1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qdd, 0.0, rtol=0, atol=1e-9)
+    # The notes' heuristic: mean of the adjacent slopes where they agree in sign, else 0.
+    slopes = np.diff(traj.points, axis=0) / T
+    agree = np.sign(slopes[:-1]) == np.sign(slopes[1:])
+    np.testing.assert_allclose(traj.velocities[1:-1], np.where(agree, 0.5 * (slopes[:-1] + slopes[1:]), 0.0), rtol=0, atol=1e-15)
+    assert agree.any() and (~agree).any()
+    # Continuity across the knots, from both sides.
+    for side in (-1e-9, 1e-9):
+        for a, b in zip(traj.sample(knots + side), (q, qd, qdd)):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("kind", TRAJECTORIES)
+def test_env_reference_is_differentiable_on_the_physics_grid(make_env, kind):
+    env = make_env(JointTrackingEnv, trajectory=kind, episode_seconds=3.0)
+    env.reset(seed=4)
+    dt = env.physics_dt
+    fd = (env._ref_q[2:] - env._ref_q[:-2]) / (2 * dt)
+    np.testing.assert_allclose(fd, env._ref_qd[1:-1], rtol=0, atol=2e-5)  # h²/6·q⃛ at h = 1 ms
+    fdd = (env._ref_qd[2:] - env._ref_qd[:-2]) / (2 * dt)
+    # q⃛ jumps at the quintic's knots: there the difference is off by h/4 · the jump (measured ≤ 5.3e-3 rad/s²).
+    np.testing.assert_allclose(fdd, env._ref_qdd[1:-1], rtol=0, atol=2e-3 if kind == "multisine" else 1e-2)
+
+
+# -- JointTracking: reward, unstable penalty, residual --------------------------------------------------------
+class _NaN:
+    def reset(self):
+        pass
+
+    def __call__(self, state, reference, residual=None):
+        return np.full(len(state.q), np.nan)
+
+
+@pytest.mark.parametrize("penalty", [37.5, 0.0])
+def test_joint_unstable_step_earns_minus_the_penalty(make_env, penalty):
+    env = make_env(JointTrackingEnv, controller=_NaN(), unstable_penalty=penalty)
+    env.reset(seed=0)
+    _, reward, _, truncated, info = env.step(np.zeros(N))
+    assert info["unstable"] and truncated and reward == -penalty
+
+
+def test_joint_divergence_earns_the_penalty_only_on_its_last_step(make_env):
+    env = make_env(JointTrackingEnv, controller="computed_torque", controller_kwargs={"kd": -50.0}, unstable_penalty=37.5,
+                   error_weight=2.0, error_scale=0.02)
+    env.reset(seed=0)
+    rewards, infos = [], []
+    for _ in range(env.episode_steps):
+        _, reward, _, truncated, info = env.step(np.zeros(N))
+        rewards.append(reward)
+        infos.append(info)
+        if truncated:
+            break
+    assert infos[-1]["unstable"] and len(rewards) < env.episode_steps and rewards[-1] == -37.5
+    for reward, info in zip(rewards[:-1], infos[:-1]):
+        e = info["tracking_error"]
+        assert reward == pytest.approx(-2.0 * np.sqrt(e @ e / N) / 0.02, rel=1e-12)
+
+
+def _first_physics_step(env, action, seed=0):
+    """(state, reference) at the reset, then the info of one env step of one physics step."""
+    env.reset(seed=seed)
+    q, qd = env.robot.state()
+    state, ref = JointState(q, qd, 0.0), JointReference(env._ref_q[0], env._ref_qd[0], env._ref_qdd[0])
+    _, reward, _, _, info = env.step(action)
+    return state, ref, reward, info
+
+
+@pytest.mark.parametrize("name", ["computed_torque", "pd_gravity", "adaptive"])
+def test_joint_residual_is_the_clipped_action_times_scale_times_effort(make_env, name):
+    """τ = controller(state) + clip(a, −1, 1) · residual_scale · effort, on the same state (one physics step per
+    env step); the reward's effort term is on the clipped action too."""
+    kwargs = dict(controller=name, control_dt=1e-3, physics_dt=1e-3, residual_scale=0.07, error_weight=2.0, error_scale=0.02,
+                  action_weight=0.01)
+    env = make_env(JointTrackingEnv, **kwargs)
+    effort = env.effort
+    for action in (np.array([0.5, -0.3, 0.2, -0.9, 1.0, -1.0, 0.1]), BIG):
+        state, ref, reward, info = _first_physics_step(env, action)
+        tau = baselines.make(name, env.model, 1e-3)(state, ref)
+        a = np.clip(action, -1.0, 1.0)
+        expected = np.clip(tau + a * 0.07 * effort, -effort, effort)
+        np.testing.assert_allclose(info["torque"], expected, rtol=0, atol=1e-10)
+        assert np.all(np.abs(tau + a * 0.07 * effort) < effort)  # nothing clipped at the motor: the residual shows whole
+        e = info["tracking_error"]
+        assert reward == pytest.approx(-2.0 * np.sqrt(e @ e / N) / 0.02 - 0.01 * (a @ a) / N, rel=1e-12, abs=1e-12)
+
+
+# -- CartesianTracking: reward, collision and unstable penalties, residual -----------------------------------
+def test_cartesian_unstable_step_earns_minus_the_penalty(make_env):
+    env = make_env(CartesianTrackingEnv, controller=_NaN(), unstable_penalty=37.5, cycles=1)
+    env.reset(seed=0)
+    _, reward, _, truncated, info = env.step(np.zeros(N))
+    assert info["unstable"] and truncated and reward == -37.5
+
+
+def _cartesian_reward(info, action, position_scale, orientation_scale, action_weight, collision_penalty):
+    a = np.clip(action, -1.0, 1.0)
+    return (-info["position_error"] / position_scale - info["orientation_error"] / orientation_scale
+            - action_weight * (a @ a) / N - collision_penalty * info["collision"])
+
+
+def test_cartesian_reward_terms_and_collision_penalty(make_env):
+    """The sphere is moved into contact with the arm (2 mm deep at the elbow): the steps with a contact cost
+    collision_penalty more, with its sign, on top of the error and effort terms written out from info."""
+    weights = dict(position_scale=0.02, orientation_scale=0.05, action_weight=0.01, collision_penalty=2.5)
+    env = make_env(CartesianTrackingEnv, controller="clik_pinv", obstacle=True, cycles=1, **weights)
+    env.reset(seed=0)
+    action = np.r_[0.2, -0.1, 0.0, 0.1, 0.0, -0.2, 3.0]
+    _, reward, _, _, info = env.step(action)
+    assert not info["collision"]
+    assert reward == pytest.approx(_cartesian_reward(info, action, **weights), rel=1e-12, abs=1e-12)
+    elbow = env.plant_model.joint_origins(env.robot.state()[0], (3,))[0][0]
+    direction = np.array([0.0, 0.0, 1.0])
+    lo, hi = 0.0, 0.5  # bisect the distance along `direction` at which the clearance is −2 mm
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        env.obstacle.move(elbow + mid * direction)
+        lo, hi = (mid, hi) if env.obstacle.clearance(env.robot) < -0.002 else (lo, mid)
+    collisions = 0
+    for _ in range(3):
+        _, reward, _, _, info = env.step(action)
+        assert not info["unstable"]
+        collisions += info["collision"]
+        assert reward == pytest.approx(_cartesian_reward(info, action, **weights), rel=1e-12, abs=1e-12)
+    assert collisions >= 1
+
+
+@pytest.mark.parametrize("name", ["osc_inverse_dynamics", "osc_pd_gravity"])
+def test_cartesian_torque_residual_is_the_clipped_action_times_scale_times_effort(make_env, name):
+    env = make_env(CartesianTrackingEnv, controller=name, control_dt=1e-3, physics_dt=1e-3, residual_scale=0.07, cycles=1)
+    effort = env.effort
+    for action in (np.array([0.5, -0.3, 0.2, -0.9, 1.0, -1.0, 0.1]), BIG):
+        env.reset(seed=0)
+        q, qd = env.robot.state()
+        ref = CartesianReference(env._ref_p[0], env._ref_R[0], env._ref_v[0], env._ref_a[0])
+        tau = baselines.make(name, env.model, 1e-3)(JointState(q, qd, 0.0), ref)
+        _, _, _, _, info = env.step(action)
+        expected = tau + np.clip(action, -1.0, 1.0) * 0.07 * effort
+        assert np.all(np.abs(expected) < effort)
+        np.testing.assert_allclose(info["torque"], expected, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["clik_pinv", "clik_dls"])
+def test_cartesian_velocity_residual_is_the_clipped_action_times_scale_times_velocity_limit(make_env, name):
+    """For the kinematic controllers the residual is added to q̇_r (rad/s): the env's controller ends the
+    physics step with the q̇_r of a standalone controller given a · residual_scale · v_max on the same state."""
+    kwargs = {"limit_velocity": False} if name == "clik_dls" else {}
+    env = make_env(CartesianTrackingEnv, controller=name, controller_kwargs=kwargs, control_dt=1e-3, physics_dt=1e-3,
+                   residual_scale=0.07, cycles=1)
+    vmax = env.robot.limits.velocity
+    for action in (np.array([0.5, -0.3, 0.2, -0.9, 1.0, -1.0, 0.1]), BIG):
+        env.reset(seed=0)
+        q, qd = env.robot.state()
+        ref = CartesianReference(env._ref_p[0], env._ref_R[0], env._ref_v[0], env._ref_a[0])
+        alone = baselines.make(name, env.model, 1e-3, **kwargs)
+        residual = np.clip(action, -1.0, 1.0) * 0.07 * vmax
+        tau = alone(JointState(q, qd, 0.0), ref, residual)
+        _, _, _, _, info = env.step(action)
+        np.testing.assert_allclose(env.controller.qd_r, alone.qd_r, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(env.controller.q_r, alone.q_r, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(info["torque"], np.clip(tau, -env.effort, env.effort), rtol=0, atol=1e-10)
+        assert np.abs(residual).max() > 0.1  # a residual the test can see
+
+
+def test_cartesian_raw_torque_is_the_clipped_action_times_effort(make_env):
+    env = make_env(CartesianTrackingEnv, control_dt=1e-3, physics_dt=1e-3, cycles=1)
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(BIG)
+    np.testing.assert_allclose(info["torque"], np.clip(BIG, -1, 1) * env.effort, rtol=0, atol=1e-12)
+
+
+# -- noise: from the env's np_random, with the documented statistics -------------------------------------------
+class _Recorder:
+    """Holds the arm still (gravity of the true q) and records what the sensors report minus the truth."""
+
+    def __init__(self):
+        self.env, self.samples = None, []
+
+    def reset(self):
+        pass
+
+    def __call__(self, state, reference, residual=None):
+        q, qd = self.env.robot.state()
+        self.samples.append(np.concatenate([state.q - q, state.qd - qd]))
+        return self.env.plant_model.gravity(q)
+
+
+def _noise_run(env, recorder, seed, steps):
+    recorder.samples = []
+    obs, _ = env.reset(seed=seed)
+    observed = []
+    for _ in range(steps):
+        obs, *_ = env.step(np.zeros(N))
+        q, qd = env.robot.state()
+        observed.append(np.concatenate([obs[:N] - q, obs[N:2 * N] - qd]))
+    return np.array(recorder.samples), np.array(observed)
+
+
+def _assert_white(noise, std, what):
+    """Zero mean, the given std, no correlation between consecutive samples (per joint, pooled); 5σ bounds."""
+    m = noise.size
+    assert abs(noise.mean()) <= 5 * std / np.sqrt(m), f"{what}: mean {noise.mean():.3g}"
+    assert abs(noise.std() / std - 1) <= 5 / np.sqrt(2 * m), f"{what}: std {noise.std():.3g} vs {std:.3g}"
+    lag = np.corrcoef(noise[1:].ravel(), noise[:-1].ravel())[0, 1]
+    assert abs(lag) <= 5 / np.sqrt(m), f"{what}: lag-1 correlation {lag:.3g}"
+
+
+@pytest.mark.parametrize("cls", [JointTrackingEnv, CartesianTrackingEnv], ids=["joint", "cartesian"])
+def test_sensor_noise_is_white_seeded_by_the_env_and_independent_across_seeds(make_env, cls):
+    sq, sv = 1e-3, 3e-3
+    recorder = _Recorder()
+    extra = {"cycles": 1} if cls is CartesianTrackingEnv else {"episode_seconds": 2.0}
+    env = make_env(cls, controller=recorder, encoder_noise_std=sq, velocity_noise_std=sv, **extra)
+    recorder.env = env
+    steps = 30
+    inner, observed = _noise_run(env, recorder, 0, steps)
+    assert inner.shape == (steps * env.frame_skip, 2 * N)
+    _assert_white(inner[:, :N], sq, "encoder noise seen by the controller")
+    _assert_white(inner[:, N:], sv, "velocity noise seen by the controller")
+    assert abs(np.corrcoef(inner[:, :N].ravel(), inner[:, N:].ravel())[0, 1]) <= 5 / np.sqrt(inner[:, :N].size)
+    # The observation's noise: the same statistics (fewer samples), not a copy of the controller's last draw.
+    assert abs(observed[:, :N].std() / sq - 1) <= 0.3 and abs(observed[:, N:].std() / sv - 1) <= 0.3
+    assert not np.any(np.all(observed == inner[env.frame_skip - 1::env.frame_skip], axis=1))
+    again, observed_again = _noise_run(env, recorder, 0, steps)
+    np.testing.assert_array_equal(again, inner)
+    np.testing.assert_array_equal(observed_again, observed)
+    other, _ = _noise_run(env, recorder, 1, steps)
+    assert abs(np.corrcoef(other.ravel(), inner.ravel())[0, 1]) <= 5 / np.sqrt(inner.size)
+
+
+def test_torque_noise_recovered_from_one_physics_step(make_env):
+    """d = B(q)(q̇⁺ − q̇)/dt + n(q, q̇) − τ: the plant-side torque beyond the applied τ, read back through the
+    model (which matches PyBullet's step to ~1e-15 rad/s, so d to ~1e-10 N·m), is white noise of the given std
+    from the env's np_random."""
+    std = 0.5
+    recorder = _Recorder()
+    env = make_env(JointTrackingEnv, controller=recorder, torque_noise_std=std, control_dt=1e-3, physics_dt=1e-3, episode_seconds=0.2)
+    recorder.env = env
+    model, dt = env.plant_model, env.physics_dt
+
+    def run(seed):
+        env.reset(seed=seed)
+        out = []
+        for _ in range(150):
+            q, qd = env.robot.state()
+            _, _, _, truncated, info = env.step(np.zeros(N))
+            qd_new = env.robot.state()[1]
+            out.append(model.inertia_matrix(q) @ (qd_new - qd) / dt + model.nonlinear_effects(q, qd) - info["torque"])
+            if truncated:
+                break
+        return np.array(out)
+
+    d = run(0)
+    assert len(d) == 150
+    _assert_white(d, std, "torque noise")
+    np.testing.assert_array_equal(run(0), d)
+    assert abs(np.corrcoef(run(1).ravel(), d.ravel())[0, 1]) <= 5 / np.sqrt(d.size)
