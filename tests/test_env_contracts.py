@@ -44,8 +44,8 @@ def panda():
 @pytest.mark.parametrize("kind", TRAJECTORIES)
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_reference_derivatives_match_finite_differences(panda, kind, seed):
-    """Central differences with h = 1e-4 s: the truncation error h²/6·q⃛ is ≤ 1e-7 here (measured ≤ 3e-8 rad/s
-    and ≤ 2e-6 rad/s²), against a speed of ~0.6 rad/s: a q̄̇ off by any factor fails by 5 orders."""
+    """Central differences with h = 1e-4 s (truncation h²/6·q⃛): measured ≤ 2.6e-8 rad/s and ≤ 1.1e-7 rad/s² over
+    both kinds and seeds 0–2, against speeds of ~0.6 rad/s: a q̄̇ off by any factor fails by 6 orders."""
     traj = make_trajectory(kind, np.random.default_rng(seed), panda.home, panda.lower, panda.upper, 10.0,
                            velocity_limit=panda.velocity_limit)
     h = 1e-4
@@ -54,8 +54,8 @@ def test_reference_derivatives_match_finite_differences(panda, kind, seed):
     qp, qdp, _ = traj.sample(t + h)
     qm, qdm, _ = traj.sample(t - h)
     assert np.abs(qd).max() > 0.3 and np.abs(qdd).max() > 0.3
-    np.testing.assert_allclose((qp - qm) / (2 * h), qd, rtol=0, atol=3e-7)
-    np.testing.assert_allclose((qdp - qdm) / (2 * h), qdd, rtol=0, atol=2e-5)
+    np.testing.assert_allclose((qp - qm) / (2 * h), qd, rtol=0, atol=1e-7)
+    np.testing.assert_allclose((qdp - qdm) / (2 * h), qdd, rtol=0, atol=5e-7)
 
 
 def test_quintic_passes_its_via_points_with_the_heuristic_velocities_and_zero_acceleration(panda):
