@@ -3,6 +3,9 @@
 Every test here uses only the model (no simulator): the identities of rigid-body dynamics
 (Ḃ − 2C skew, Christoffel C, τ = Yπ, FD ∘ ID = id), the Jacobians against finite differences of the
 forward kinematics, the perturbed() model, and the errors on bad robot names and URDFs.
+
+Bounds sit 10–300× above what is measured on the four robots (round-off ≤ 1e-14 for identities between two
+exact computations, ≤ 1e-9 for central differences at h = 1e-6), so a wrong term cannot hide below them.
 """
 
 from __future__ import annotations
@@ -80,7 +83,7 @@ def test_bdot_minus_2c_is_skew_symmetric(model):
         bdot = (model.inertia_matrix(q + h * qd) - model.inertia_matrix(q - h * qd)) / (2 * h)
         n_mat = bdot - 2 * model.coriolis_matrix(q, qd)
         scale = max(np.linalg.norm(bdot), 1e-3)
-        assert np.linalg.norm(n_mat + n_mat.T) <= 1e-5 * scale, (np.linalg.norm(n_mat + n_mat.T), scale)
+        assert np.linalg.norm(n_mat + n_mat.T) <= 1e-8 * scale, (np.linalg.norm(n_mat + n_mat.T), scale)
 
 
 def test_coriolis_matrix_is_the_christoffel_one(model):
@@ -89,7 +92,7 @@ def test_coriolis_matrix_is_the_christoffel_one(model):
         q, qd, _ = _sample_state(rng, model)
         c_fd = _christoffel_fd(model, q, qd)
         c = model.coriolis_matrix(q, qd)
-        assert np.linalg.norm(c - c_fd) <= 1e-6 * max(np.linalg.norm(c_fd), 1e-3), np.abs(c - c_fd).max()
+        assert np.linalg.norm(c - c_fd) <= 1e-8 * max(np.linalg.norm(c_fd), 1e-3), np.abs(c - c_fd).max()
 
 
 def test_coriolis_times_qdot_plus_gravity_is_nonlinear_effects(model):
@@ -98,9 +101,9 @@ def test_coriolis_times_qdot_plus_gravity_is_nonlinear_effects(model):
     for _ in range(N_SAMPLES):
         q, qd, _ = _sample_state(rng, model)
         nle = model.nonlinear_effects(q, qd)
-        assert _rel(model.coriolis_matrix(q, qd) @ qd + model.gravity(q), nle) <= 1e-10
-        assert _rel(model.inverse_dynamics(q, qd, zeros), nle) <= 1e-12
-        assert _rel(model.inverse_dynamics(q, zeros, zeros), model.gravity(q)) <= 1e-12
+        assert _rel(model.coriolis_matrix(q, qd) @ qd + model.gravity(q), nle) <= 1e-13
+        assert _rel(model.inverse_dynamics(q, qd, zeros), nle) <= 1e-13
+        assert _rel(model.inverse_dynamics(q, zeros, zeros), model.gravity(q)) <= 1e-13
 
 
 def test_gravity_is_gradient_of_potential_energy(model):
@@ -120,7 +123,7 @@ def test_gravity_is_gradient_of_potential_energy(model):
     for _ in range(N_SAMPLES):
         q = _sample_q(rng, model)
         grad = np.array([(potential(q + h * e) - potential(q - h * e)) / (2 * h) for e in np.eye(model.nq)])
-        assert _rel(model.gravity(q), grad) <= 1e-7
+        assert _rel(model.gravity(q), grad) <= 1e-8
 
 
 # -- linear parametrisation ------------------------------------------------------------------------
@@ -132,7 +135,7 @@ def test_regressor_times_parameters_is_inverse_dynamics(model):
         q, qd, qdd = _sample_state(rng, model)
         y = model.regressor(q, qd, qdd)
         assert y.shape == (model.nq, 10 * model.nq)
-        assert _rel(y @ pi, model.inverse_dynamics(q, qd, qdd)) <= 1e-8
+        assert _rel(y @ pi, model.inverse_dynamics(q, qd, qdd)) <= 1e-13
 
 
 def test_slotine_li_regressor_uses_christoffel_coriolis(model):
@@ -145,10 +148,10 @@ def test_slotine_li_regressor_uses_christoffel_coriolis(model):
         assert np.linalg.norm(qd_r - qd) > 0.5
         got = model.slotine_li_regressor(q, qd, qd_r, qdd_r) @ pi
         expected = model.inertia_matrix(q) @ qdd_r + model.coriolis_matrix(q, qd) @ qd_r + model.gravity(q)
-        assert _rel(got, expected) <= 1e-8
+        assert _rel(got, expected) <= 1e-13
         # and against the Christoffel C built from ∂B/∂q alone (no Pinocchio Coriolis involved)
         expected_fd = model.inertia_matrix(q) @ qdd_r + _christoffel_fd(model, q, qd) @ qd_r + model.gravity(q)
-        assert _rel(got, expected_fd) <= 1e-6
+        assert _rel(got, expected_fd) <= 1e-8
 
 
 # -- forward / inverse dynamics --------------------------------------------------------------------
@@ -157,11 +160,11 @@ def test_forward_dynamics_inverts_inverse_dynamics(model):
     for _ in range(N_SAMPLES):
         q, qd, qdd = _sample_state(rng, model)
         tau = model.inverse_dynamics(q, qd, qdd)
-        assert _rel(model.forward_dynamics(q, qd, tau), qdd) <= 1e-8
+        assert _rel(model.forward_dynamics(q, qd, tau), qdd) <= 1e-12
         # and B q̈ + n = τ with q̈ from the articulated-body algorithm
         tau2 = rng.uniform(-1.0, 1.0, model.nq) * model.effort_limit
         acc = model.forward_dynamics(q, qd, tau2)
-        assert _rel(model.inertia_matrix(q) @ acc + model.nonlinear_effects(q, qd), tau2) <= 1e-8
+        assert _rel(model.inertia_matrix(q) @ acc + model.nonlinear_effects(q, qd), tau2) <= 1e-12
 
 
 # -- kinematics ------------------------------------------------------------------------------------
@@ -188,7 +191,7 @@ def test_geometric_jacobian_matches_finite_differences(model):
             fd[:3, k] = (p_plus - p_minus) / (2 * h)
             # world-frame angular velocity: R(q + h e) R(q − h e)ᵀ = exp(2h ω̂)
             fd[3:, k] = pin.log3(r_plus @ r_minus.T) / (2 * h)
-        assert np.abs(jac - fd).max() <= 1e-6, np.abs(jac - fd).max()
+        assert np.abs(jac - fd).max() <= 1e-8, np.abs(jac - fd).max()
 
 
 def test_analytic_jacobian_matches_finite_differences_of_log3(model):
@@ -203,7 +206,7 @@ def test_analytic_jacobian_matches_finite_differences_of_log3(model):
             p_minus, r_minus = model.forward_kinematics(q - h * e)
             fd[:3, k] = (p_plus - p_minus) / (2 * h)
             fd[3:, k] = (pin.log3(r_plus) - pin.log3(r_minus)) / (2 * h)
-        assert np.abs(jac_a - fd).max() <= 1e-6, np.abs(jac_a - fd).max()
+        assert np.abs(jac_a - fd).max() <= 1e-8, np.abs(jac_a - fd).max()
 
 
 def test_jacobian_dot_times_qdot_matches_time_derivative(model):
@@ -213,7 +216,7 @@ def test_jacobian_dot_times_qdot_matches_time_derivative(model):
         q, qd, _ = _sample_state(rng, model)
         got = model.jacobian_dot_times_qdot(q, qd)
         fd = (model.jacobian(q + h * qd) @ qd - model.jacobian(q - h * qd) @ qd) / (2 * h)
-        assert np.linalg.norm(got - fd) <= 1e-6 * max(np.linalg.norm(fd), 1.0), np.abs(got - fd).max()
+        assert np.linalg.norm(got - fd) <= 1e-8 * max(np.linalg.norm(fd), 1.0), np.abs(got - fd).max()
 
 
 # -- perturbed models ------------------------------------------------------------------------------
