@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Mutation testing (mutmut 3.x) of the control laws and the envs' step code against the fast oracle tests.
 #
-#   scripts/mutation.sh [baselines|joint|operational|kinematic|envs|all] [--max-children N]
+#   scripts/mutation.sh [baselines|joint|operational|kinematic|envs|all] [--max-children N] [MUTANT-GLOB...]
 #
 # Each target names the files mutated and the fast test files run per mutant (never the slow closed-loop
 # bars): mutmut runs, for each mutant, only the selected tests that call the mutated function. The run
@@ -17,14 +17,20 @@ venv="${VENV:-$root/.venv}"
 target="${1:-baselines}"
 shift || true
 
+names=""  # mutant-name globs (default: every mutant of the mutated files)
 case "$target" in
   joint)       mutate="baselines/joint.py";       tests="tests/test_laws.py" ;;
   operational) mutate="baselines/operational.py"; tests="tests/test_laws.py" ;;
   kinematic)   mutate="baselines/kinematic.py";   tests="tests/test_laws.py tests/test_kinematics.py" ;;
   baselines)   mutate="baselines/joint.py baselines/operational.py baselines/kinematic.py"
                tests="tests/test_laws.py tests/test_kinematics.py" ;;
+  # The envs' step code only (not the path placement and obstacle rule of reset, which the slow bars cover):
+  # the step, observation, noise, action, torque-log and divergence helpers, and the reference samplers.
   envs)        mutate="robot_envs/envs/base.py robot_envs/envs/joint_tracking.py robot_envs/envs/cartesian_tracking.py robot_envs/trajectories.py"
-               tests="tests/test_env_contracts.py" ;;
+               tests="tests/test_env_contracts.py"
+               names="robot_envs.envs.base.* robot_envs.envs.joint_tracking.*step* robot_envs.envs.joint_tracking.*_observation*
+                      robot_envs.envs.cartesian_tracking.*step* robot_envs.envs.cartesian_tracking.*_observe*
+                      robot_envs.trajectories.*sample* robot_envs.trajectories.*make_trajectory*" ;;
   all)         mutate="baselines/joint.py baselines/operational.py baselines/kinematic.py robot_envs/envs/base.py robot_envs/envs/joint_tracking.py robot_envs/envs/cartesian_tracking.py robot_envs/trajectories.py"
                tests="tests/test_laws.py tests/test_kinematics.py tests/test_env_contracts.py" ;;
   *) echo "unknown target '$target'; choose one of: joint, operational, kinematic, baselines, envs, all" >&2; exit 2 ;;
@@ -58,7 +64,10 @@ find "$work" -name __pycache__ -prune -exec rm -rf {} +
 cd "$work"
 start=$(date +%s)
 # PYTHONPATH empty: mutmut puts its mutated copy first on sys.path; nothing else may shadow it.
-PYTHONPATH= "$venv/bin/mutmut" run "$@" || true
+# shellcheck disable=SC2086  # $names: a list of globs, quoted against the shell's own expansion by set -f
+set -f
+PYTHONPATH= "$venv/bin/mutmut" run $names "$@" || true
+set +f
 elapsed=$(( $(date +%s) - start ))
 PYTHONPATH= "$venv/bin/mutmut" results --all true > results.txt 2>&1 || true
 {
