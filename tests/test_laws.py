@@ -478,8 +478,221 @@ def test_bad_gains_are_named(model, name, gains, match):
         baselines.make(name, model, DT, **gains)
 
 
+@pytest.mark.filterwarnings("ignore:divide by zero:RuntimeWarning")
 @pytest.mark.xfail(strict=True, reason="bug: a zero weight gives W⁻¹ = inf, which passes the `w_inv > 0` check "
                    "(baselines/kinematic.py CLIKWeighted.setup); remove this xfail with the fix")
 def test_zero_clik_weight_is_rejected(model):
     with pytest.raises(ValueError, match="weights must be > 0"):
         baselines.make("clik_weighted", model, DT, weights=[1, 1, 1, 0, 1, 1, 1])
+
+
+# -- gaps found by scripts/mutation.sh (mutants that survived the tests above) ------------------------------
+@pytest.mark.parametrize("name", ["pid", "pi_cascade", "feedforward", "pd_gravity", "computed_torque", "robust", "adaptive"])
+def test_joint_residual_is_added_to_the_torque_exactly(model, name):
+    plain, with_r = (baselines.make(name, model, DT, **({"freeze_on_saturation": False} if name == "adaptive" else {}))
+                     for _ in range(2))
+    state, ref = _off_reference(model)
+    r = np.linspace(-3.0, 4.0, model.nq)
+    np.testing.assert_allclose(with_r(state, ref, r) - plain(state, ref), r, rtol=0, atol=1e-12)
+
+
+def test_adaptive_freezes_exactly_while_the_commanded_torque_exceeds_a_limit(model):
+    state, ref = _off_reference(model)
+    ctrl = baselines.make("adaptive", model, DT, normalization=None)
+    tau = ctrl(state, ref)
+    step = ctrl.pi_hat - ctrl.pi0
+    assert np.all(np.abs(tau) < model.effort_limit) and np.abs(step).max() > 0  # within the limits: it adapts
+    over = np.zeros(model.nq)
+    over[-1] = model.effort_limit[-1] - tau[-1] + 1e-6  # joint n just beyond its limit, the others well inside
+    ctrl.reset()
+    ctrl(state, ref, over)
+    np.testing.assert_array_equal(ctrl.pi_hat, ctrl.pi0)
+    below = over - 2e-6
+    ctrl.reset()
+    ctrl(state, ref, below)
+    np.testing.assert_allclose(ctrl.pi_hat - ctrl.pi0, step, rtol=1e-12, atol=0)
+    always = baselines.make("adaptive", model, DT, normalization=None, freeze_on_saturation=False)
+    always(state, ref, over)
+    np.testing.assert_allclose(always.pi_hat - always.pi0, step, rtol=1e-12, atol=0)
+
+
+def test_robust_default_rho_is_the_margin_times_the_largest_uncertainty_on_the_references(model):
+    """ρ = rho_margin · max ‖η‖ over the default references (seeds 0–2, 61 samples each), η = q̈ − q̄̈ the
+    acceleration error when the nominal model's torque B̂q̄̈ + n̂ drives the plant with the payload — here by
+    the loaded model's forward dynamics (ABA), not by the controller's algebra; α = max ‖I − B⁻¹B̂‖₂."""
+    from baselines.gains import reference_states
+
+    payload, margin = 1.5, 2.5
+    ctrl = baselines.make("robust", model, DT, uncertainty_payload=payload, rho_margin=margin)
+    loaded = model.perturbed(payload_mass=payload)
+    worst, alpha = 0.0, 0.0
+    for q, qd, qdd in zip(*reference_states(model, seeds=range(3), samples=61)):
+        qdd_plant = loaded.forward_dynamics(q, qd, model.inverse_dynamics(q, qd, qdd))
+        worst = max(worst, np.linalg.norm(qdd_plant - qdd))
+        alpha = max(alpha, np.linalg.norm(np.eye(model.nq) - np.linalg.inv(loaded.inertia_matrix(q)) @ model.inertia_matrix(q), 2))
+    assert ctrl.rho == pytest.approx(margin * worst, rel=1e-9)
+    assert ctrl.alpha == pytest.approx(alpha, rel=1e-9)
+
+
+@pytest.mark.parametrize("name, gains", [
+    ("adaptive", {"adaptation_rate": 0.0}), ("adaptive", {"adaptation_rate": 0.5}), ("adaptive", {"normalization": 0.5}),
+    ("adaptive", {"zeta": 0.51}),
+    ("robust", {"rho_margin": 1.0}), ("robust", {"rho_margin": 1.5}), ("robust", {"sliding_slope": 0.5}),
+    ("robust", {"layer_gain_dt": 1.99}),
+    ("clik_pinv", {"k": 0.5}), ("clik_nullspace", {"k0": 0.0}), ("clik_nullspace", {"k0": 0.5}),
+    ("clik_nullspace", {"control_joints": (0, 3)}), ("clik_augmented", {"arm_joints": (0, 3, 6)}),
+    ("osc_pd_gravity", {"kp_position": 0.5, "kd_position": 0.0 + 1e-3, "null_damping": 0.0}),
+])
+def test_boundary_gains_are_accepted(model, name, gains):
+    ctrl = baselines.make(name, model, DT, **gains)
+    state, ref = (_off_reference(model) if name in ("adaptive", "robust") else
+                  (_clik_state(model), _pose_reference(model, _clik_state(model).q)))
+    assert np.all(np.isfinite(ctrl(state, ref)))
+
+
+@pytest.mark.parametrize("name, gains, match", [
+    ("adaptive", {"zeta": 0.5}, "zeta > 0.5"),
+    ("robust", {"layer_gain_dt": 0.0}, "layer_gain_dt"), ("robust", {"layer_gain_dt": 2.0}, "layer_gain_dt"),
+    ("robust", {"sliding_slope": 0.0}, "sliding_slope"), ("robust", {"omega_n": 10.0, "zeta": 1.0, "sliding_slope": 20.0}, "sliding_slope"),
+    ("clik_pinv", {"k": 1000.0}, "k·dt must be < 1"),
+    ("clik_weighted", {"weights": [1.0, 2.0]}, "weights must be a scalar or a vector of 7"),
+    ("clik_dls", {"manipulability_threshold": 0.0}, "damping_max and manipulability_threshold must be > 0"),
+    ("clik_nullspace", {"objective": "reach"}, "choose one of: manipulability, joint_limits, obstacle"),
+    ("clik_nullspace", {"control_joints": (-1, 3)}, "control_joints"),
+    ("clik_augmented", {"arm_joints": (1, 3, 7)}, "arm_joints"),
+    ("osc_pd_gravity", {"kd_position": 0.0}, "stiffness and damping must be > 0"),
+])
+def test_boundary_gains_are_rejected(model, name, gains, match):
+    with pytest.raises(ValueError, match=match):
+        baselines.make(name, model, DT, **gains)
+
+
+def test_clik_velocity_limit_scales_only_beyond_the_bound_and_the_feedforward_with_it(model):
+    state = _clik_state(model)
+    ref = _pose_reference(model, state.q)
+    bound = 0.5 * model.velocity_limit
+    plain = baselines.make("clik_pinv", model, DT, k=37.0)
+    plain(state, ref)
+    for target in (0.5, 1.3):  # q̇_r inside the bound (untouched), then 1.3× beyond it
+        r = np.zeros(model.nq)
+        plain_ratio = np.max(np.abs(plain.qd_r) / bound)
+        limited = baselines.make("clik_pinv", model, DT, k=37.0, limit_velocity=True, velocity_fraction=0.5,
+                                 differentiate_feedback=False)
+        r = plain.qd_r * (target / plain_ratio - 1.0)  # makes max |q̇_r|/bound = target
+        limited(state, ref, r)
+        expected_scale = 1.0 if target <= 1 else 1.0 / target
+        assert limited.diagnostics["velocity_scale"] == pytest.approx(expected_scale, rel=1e-12)
+        np.testing.assert_allclose(limited.qd_r, (plain.qd_r + r) * expected_scale, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(limited.qd_ff, np.linalg.pinv(model.jacobian(state.q)) @ ref.v * expected_scale, rtol=1e-9, atol=1e-12)
+
+
+def test_spd_solve_gives_nan_of_the_right_shape_where_the_matrix_is_not_positive_definite():
+    from baselines.kinematic import _spd_solve
+
+    b = np.ones((6, 2))
+    out = _spd_solve(np.diag([1.0, 1.0, 1.0, 1.0, 1.0, 0.0]), b)
+    assert out.shape == (6, 2) and np.all(np.isnan(out))
+    np.testing.assert_allclose(_spd_solve(2.0 * np.eye(6), b), 0.5 * b, rtol=1e-15)
+
+
+def test_clik_dls_schedule_and_its_diagnostics(model):
+    """λ² = λ_max²(1 − (w/w₀)²) for w < w₀ (w = √det JJᵀ), 0 above; diagnostics report λ and the flag."""
+    state = _clik_state(model)
+    ref = _pose_reference(model, state.q)
+    J = model.jacobian(state.q)
+    w = np.sqrt(np.linalg.det(J @ J.T))
+    for w0 in (2.0 * w, 0.5 * w):
+        ctrl = baselines.make("clik_dls", model, DT, limit_velocity=False, manipulability_threshold=w0, damping_max=0.3, k=37.0)
+        ctrl(state, ref)
+        lam2 = 0.3**2 * (1 - (w / w0) ** 2) if w < w0 else 0.0
+        expected = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), ref.v + 37.0 * _pose_error(model, state.q, ref))
+        np.testing.assert_allclose(ctrl.qd_r, expected, rtol=0, atol=1e-9)
+        assert ctrl.diagnostics["damping"] == pytest.approx(np.sqrt(lam2), rel=1e-12, abs=0)
+        assert ctrl.diagnostics["singular"] is (w < w0)
+
+
+def _obstacle_objective(model, q, joints, centre, radius, d0):
+    """w(q) = −(d₀/3)(1 − d/d₀)³ (d < d₀), d the clearance of the nearest control point (joint origins and
+    midpoints between consecutive ones)."""
+    points = model.joint_origins(q, joints)[0]
+    points = np.concatenate([points, 0.5 * (points[1:] + points[:-1])])
+    d = np.min(np.linalg.norm(points - centre, axis=1)) - radius
+    return -(d0 / 3) * (1 - d / d0) ** 3 if d < d0 else 0.0
+
+
+def test_clik_nullspace_obstacle_gradient_is_the_gradient_of_the_distance_objective(model):
+    ctrl = baselines.make("clik_nullspace", model, DT, objective="obstacle")
+    assert ctrl.control_joints == tuple(range(2, model.nq))
+    q = _clik_state(model).q
+    points = model.joint_origins(q, ctrl.control_joints)[0]
+    mid = 0.5 * (points[1] + points[2])  # the nearest control point is a midpoint
+    centre, radius = mid + np.array([0.03, 0.08, -0.02]), 0.04
+    ctrl.set_obstacle(centre, radius)
+    grad = ctrl.gradient(q, model.jacobian(q))
+    h = 1e-6
+    fd = np.array([(_obstacle_objective(model, q + h * e, ctrl.control_joints, centre, radius, 0.2)
+                    - _obstacle_objective(model, q - h * e, ctrl.control_joints, centre, radius, 0.2)) / (2 * h) for e in np.eye(model.nq)])
+    np.testing.assert_allclose(grad, fd, rtol=0, atol=1e-8)
+    assert np.linalg.norm(grad) > 1e-2
+    clearance = np.linalg.norm(mid - centre) - radius
+    assert ctrl.diagnostics["control_point_clearance"] == pytest.approx(clearance, rel=1e-12)
+
+
+def test_clik_nullspace_manipulability_gradient_matches_finite_differences(model):
+    ctrl = baselines.make("clik_nullspace", model, DT, objective="manipulability")
+    q = _clik_state(model).q
+    from robot_envs.model.kinematics import manipulability
+
+    h = 1e-5
+    fd = np.array([(manipulability(model.jacobian(q + h * e)) - manipulability(model.jacobian(q - h * e))) / (2 * h) for e in np.eye(model.nq)])
+    np.testing.assert_allclose(ctrl.gradient(q, model.jacobian(q)), fd, rtol=0, atol=1e-8)
+    assert np.linalg.norm(fd) > 1e-3
+
+
+def _augmented_singular_law(model, q, xd_task, s0, k_psi_error):
+    """Chiaverini (1997), written out: the pose task first (J†, damped with λ² = s0² − σ_min(J)² where J itself
+    is singular), the arm-angle task in its null space with a damped inverse, λ² = s0² − σ_min([J; J_ψ])²."""
+    J = model.jacobian(q)
+    _, j_psi, _ = model.arm_angle(q)
+    s_task = np.linalg.svd(J, compute_uv=False)[-1]
+    s_aug = np.linalg.svd(np.vstack([J, j_psi]), compute_uv=False)[-1]
+    pinv = np.linalg.pinv(J) if s_task >= s0 else J.T @ np.linalg.inv(J @ J.T + (s0**2 - s_task**2) * np.eye(6))
+    primary = pinv @ xd_task
+    null = np.eye(model.nq) - pinv @ J
+    jn = j_psi @ null
+    return primary + null @ j_psi * (k_psi_error - j_psi @ primary) / (jn @ jn + s0**2 - s_aug**2), bool(s_task >= s0)
+
+
+@pytest.mark.parametrize("case", ["algorithmic", "kinematic"])
+def test_clik_augmented_singular_branch_law(model, case):
+    from test_kinematics import ALGORITHMIC
+
+    if case == "algorithmic":
+        q, s0 = np.array(ALGORITHMIC[model.name]), 0.02
+    else:  # a threshold above σ_min(J): J is damped too
+        q, s0 = _clik_state(model).q, 10.0
+    ctrl = baselines.make("clik_augmented", model, DT, k=37.0, singular_threshold=s0)
+    p, R = model.forward_kinematics(q)
+    xd = np.array([0.05, -0.02, 0.03, 0.1, -0.05, 0.02])
+    ctrl(JointState(q, np.zeros(model.nq), 0.0), CartesianReference(p, R, xd, np.zeros(6)))
+    expected, algorithmic = _augmented_singular_law(model, q, xd, s0, 0.0)
+    assert algorithmic is (case == "algorithmic")
+    np.testing.assert_allclose(ctrl.qd_r, expected, rtol=0, atol=1e-9)
+    assert ctrl.diagnostics["algorithmic_singularity"] is algorithmic and ctrl.algorithmic_singular_steps == int(algorithmic)
+    assert ctrl.diagnostics["sigma_min"] == pytest.approx(np.linalg.svd(np.vstack([model.jacobian(q), model.arm_angle(q)[1]]),
+                                                                        compute_uv=False)[-1], rel=1e-9)
+    ctrl(JointState(q, np.zeros(model.nq), DT), CartesianReference(p, R, xd, np.zeros(6)))
+    assert ctrl.algorithmic_singular_steps == 2 * int(algorithmic)
+
+
+def test_clik_augmented_wraps_the_arm_angle_error(model):
+    """ψ̄ − ψ is taken in (−π, π]: a reference 2π − 0.1 rad away is 0.1 rad the other way."""
+    k_psi = 20.0
+    ctrl = baselines.make("clik_augmented", model, DT, k=37.0, k_psi=k_psi)
+    state = _clik_state(model)
+    psi, j_psi, _ = model.arm_angle(state.q)
+    ref = _pose_reference(model, state.q)
+    ctrl.psi_ref = psi + 2 * np.pi - 0.1
+    ctrl(state, ref)
+    assert ctrl.diagnostics["arm_angle"] == pytest.approx(psi, rel=1e-12)
+    assert j_psi @ ctrl.qd_r == pytest.approx(k_psi * -0.1, rel=1e-8)
