@@ -321,3 +321,172 @@ def test_torque_noise_recovered_from_one_physics_step(make_env):
     _assert_white(d, std, "torque noise")
     np.testing.assert_array_equal(run(0), d)
     assert abs(np.corrcoef(run(1).ravel(), d.ravel())[0, 1]) <= 5 / np.sqrt(d.size)
+
+
+# -- gaps found by scripts/mutation.sh: exact noise draws, what the controller is given, episode bookkeeping ----
+class _Inputs(_Recorder):
+    """Records every controller call's inputs: (t, reference, residual, measured − true q, q̇)."""
+
+    def __call__(self, state, reference, residual=None):
+        q, qd = self.env.robot.state()
+        self.samples.append((state.t, reference, residual, state.q - q, state.qd - qd))
+        return self.env.plant_model.gravity(q)
+
+
+def _references(env, k):
+    if isinstance(env, JointTrackingEnv):
+        return (env._ref_q[k], env._ref_qd[k], env._ref_qdd[k])
+    return (env._ref_p[k], env._ref_R[k], env._ref_v[k], env._ref_a[k])
+
+
+@pytest.mark.parametrize("cls", [JointTrackingEnv, CartesianTrackingEnv], ids=["joint", "cartesian"])
+def test_noise_is_exactly_the_envs_np_random_draws_and_the_controller_gets_the_sample_k(make_env, cls):
+    """The draws, in the documented order per physics step (encoder n, velocity n, torque n; then the observation's
+    encoder n, velocity n at the end of the env step), are the env's np_random's: replayed from a copy taken after
+    reset they give the noise the controller saw, the plant felt (d = B(q̇⁺ − q̇)/dt + n − τ, minus −F_v q̇) and the
+    observation carries. And every call gets t = k·dt, the reference sample k and the residual clip(a)·scale·effort."""
+    import copy
+
+    sq, sv, st, fv = 1e-3, 3e-3, 0.4, 0.2
+    inputs = _Inputs()
+    extra = {"cycles": 1} if cls is CartesianTrackingEnv else {"episode_seconds": 1.0}
+    env = make_env(cls, controller=inputs, encoder_noise_std=sq, velocity_noise_std=sv, torque_noise_std=st, viscous_friction=fv,
+                   control_dt=1e-3, physics_dt=1e-3, residual_scale=0.07, **extra)
+    inputs.env = env
+    env.reset(seed=3)
+    rng = copy.deepcopy(env.np_random)
+    model, n = env.plant_model, N
+    for k in range(10):
+        q, qd = env.robot.state()
+        obs, _, _, _, info = env.step(BIG)
+        qd_new = env.robot.state()[1]
+        zq, zv, zt = (rng.standard_normal(n) for _ in range(3))
+        t, reference, residual, dq, dqd = inputs.samples[-1]
+        np.testing.assert_allclose(dq, sq * zq, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(dqd, sv * zv, rtol=0, atol=1e-15)
+        d = model.inertia_matrix(q) @ (qd_new - qd) / env.physics_dt + model.nonlinear_effects(q, qd) - info["torque"]
+        np.testing.assert_allclose(d, -fv * qd + st * zt, rtol=0, atol=1e-8)
+        assert t == k * env.physics_dt
+        for got, want in zip(reference, _references(env, k)):
+            np.testing.assert_array_equal(got, want)
+        np.testing.assert_allclose(residual, np.clip(BIG, -1, 1) * 0.07 * env.effort, rtol=0, atol=1e-15)
+        zq, zv = rng.standard_normal(n), rng.standard_normal(n)  # the observation's
+        q_end, qd_end = env.robot.state()
+        np.testing.assert_allclose(obs[:N], q_end + sq * zq, rtol=0, atol=1e-6)  # float32
+        np.testing.assert_allclose(obs[N:2 * N], qd_end + sv * zv, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("cls", [JointTrackingEnv, CartesianTrackingEnv], ids=["joint", "cartesian"])
+def test_noise_free_inner_loop_gets_the_sample_k_and_the_true_state(make_env, cls):
+    inputs = _Inputs()
+    extra = {"cycles": 1} if cls is CartesianTrackingEnv else {"episode_seconds": 1.0}
+    env = make_env(cls, controller=inputs, residual_scale=0.07, **extra)
+    inputs.env = env
+    env.reset(seed=3)
+    env.step(np.zeros(N))
+    env.step(BIG)
+    assert len(inputs.samples) == 2 * env.frame_skip
+    for k, (t, reference, residual, dq, dqd) in enumerate(inputs.samples):
+        assert t == k * env.physics_dt and np.all(dq == 0) and np.all(dqd == 0)
+        for got, want in zip(reference, _references(env, k)):
+            np.testing.assert_array_equal(got, want)
+        if k < env.frame_skip:
+            assert residual is None or np.all(residual == 0)
+        else:
+            np.testing.assert_allclose(residual, np.clip(BIG, -1, 1) * 0.07 * env.effort, rtol=0, atol=1e-15)
+
+
+def _short(cls, **kwargs):
+    if cls is JointTrackingEnv:
+        return cls(controller="computed_torque", episode_seconds=0.1, **kwargs)
+    return cls(controller="osc_inverse_dynamics", radius=0.0, frequency=10.0, cycles=1, **kwargs)
+
+
+@pytest.mark.parametrize("cls", [JointTrackingEnv, CartesianTrackingEnv], ids=["joint", "cartesian"])
+def test_episode_bookkeeping_time_truncation_and_the_end_of_step_sample(make_env, cls):
+    env = _short(cls)
+    make_env(lambda: env)
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
+        env.step(np.zeros(N))
+    env.reset(seed=0)
+    assert env.episode_steps == 5
+    for i in range(5):
+        obs, _, terminated, truncated, info = env.step(np.zeros(N))
+        end = (i + 1) * env.frame_skip
+        q, qd = env.robot.state()
+        assert terminated is False and truncated is (i == 4) and info["time"] == pytest.approx((i + 1) * env.control_dt, rel=1e-12)
+        if cls is JointTrackingEnv:
+            np.testing.assert_allclose(info["tracking_error"], env._ref_q[end] - q, rtol=0, atol=1e-15)
+            np.testing.assert_array_equal(obs[2 * N:5 * N], np.concatenate(_references(env, end)).astype(np.float32))
+            np.testing.assert_array_equal(obs[5 * N:], (env._ref_q[end] - q).astype(np.float32))
+        else:
+            p, R = env.plant_model.forward_kinematics(q)
+            np.testing.assert_allclose(info["pose_error"][:3], env._ref_p[end] - p, rtol=0, atol=1e-12)
+            assert info["position_error"] == pytest.approx(np.linalg.norm(info["pose_error"][:3]), rel=1e-12)
+            assert info["orientation_error"] == pytest.approx(np.linalg.norm(info["pose_error"][3:]), rel=1e-12)
+            np.testing.assert_array_equal(obs[27:30], env._ref_p[end].astype(np.float32))
+            np.testing.assert_array_equal(obs[46:52], info["pose_error"].astype(np.float32))
+    with pytest.raises(RuntimeError, match="the episode has ended"):
+        env.step(np.zeros(N))
+
+
+def test_cartesian_observation_is_the_kinematics_of_the_measured_state(make_env):
+    env = make_env(CartesianTrackingEnv, controller="clik_pinv", encoder_noise_std=1e-3, velocity_noise_std=1e-2, cycles=1)
+    env.reset(seed=0)
+    obs, _, _, _, info = env.step(np.zeros(N))
+    q_m, qd_m = obs[:N].astype(float), obs[N:2 * N].astype(float)
+    q, qd = env.robot.state()
+    assert np.abs(q_m - q).max() > 1e-4  # noisy
+    p, R, J = env.plant_model.ee_kinematics(q_m)
+    np.testing.assert_allclose(obs[14:17], p, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(obs[21:27], J @ qd_m, rtol=0, atol=1e-4)
+    end = env.frame_skip
+    from robot_envs.model.kinematics import pose_error
+
+    np.testing.assert_allclose(obs[46:52], pose_error(env._ref_p[end], env._ref_R[end], p, R), rtol=0, atol=1e-5)
+    p_true, R_true = env.plant_model.forward_kinematics(q)
+    np.testing.assert_allclose(info["pose_error"], pose_error(env._ref_p[end], env._ref_R[end], p_true, R_true), rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("cls", [JointTrackingEnv, CartesianTrackingEnv], ids=["joint", "cartesian"])
+def test_torque_variation_and_saturation_of_a_step(make_env, cls):
+    """torque_variation = Σ‖τ_k − τ_{k−1}‖₁ over the step, from the previous step's last τ (the first step from
+    its own first τ); saturation = the fraction of physics steps with some |τ_i| at its limit."""
+    env = _short(cls)
+    make_env(lambda: env)
+    env.reset(seed=0)
+    _, _, _, _, first = env.step(np.zeros(N))
+    torques = env.step_torques
+    assert first["torque_variation"] == pytest.approx(np.abs(np.diff(torques, axis=0)).sum(), rel=1e-12)
+    previous = torques[-1].copy()
+    np.testing.assert_array_equal(first["torque"], previous)
+    _, _, _, _, info = env.step(np.full(N, 0.5))
+    torques = env.step_torques
+    assert torques.shape == (env.frame_skip, N)
+    expected = np.abs(np.diff(np.vstack([previous, torques]), axis=0)).sum()
+    assert info["torque_variation"] == pytest.approx(expected, rel=1e-12) and expected > 1.0
+    np.testing.assert_array_equal(info["torque"], torques[-1])
+    # Raw torques: a constant full-effort command on one joint is saturated on every physics step, half is not.
+    raw = make_env(cls, control_dt=0.004, physics_dt=1e-3, **({"episode_seconds": 0.1} if cls is JointTrackingEnv else {"cycles": 1}))
+    raw.reset(seed=0)
+    a = np.zeros(N)
+    a[1] = 0.5
+    _, _, _, _, half = raw.step(a)
+    a[0] = -1.0
+    _, _, _, _, full = raw.step(a)
+    assert half["saturation"] == 0.0 and full["saturation"] == 1.0
+    assert full["torque_variation"] == pytest.approx(raw.effort[0], rel=1e-12)  # the one jump, at the step's start
+
+
+def test_quintic_via_points_span_the_amplitude_about_the_centre(panda):
+    from robot_envs.trajectories import TrajectoryConfig
+
+    cfg = TrajectoryConfig()
+    dev = []
+    for seed in range(5):
+        traj = make_trajectory("quintic", np.random.default_rng(seed), panda.home, panda.lower, panda.upper, 10.0, cfg)
+        np.testing.assert_allclose(traj.sample(np.array([0.0]))[0][0], traj.points[0], rtol=0, atol=1e-15)
+        assert np.abs(traj.points[0] - panda.home).max() <= cfg.centre_spread + 1e-12
+        dev.append((traj.points[1:] - traj.points[0]) / cfg.amplitude)
+    dev = np.concatenate(dev)
+    assert np.abs(dev).max() <= 1.0 + 1e-12 and dev.min() < -0.9 and dev.max() > 0.9
