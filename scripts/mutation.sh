@@ -79,11 +79,12 @@ for line in open("results.txt"):
     m = re.match(r"\s*(\S+): (.+)$", line)
     if m and "__mutmut_" in m.group(1):
         counts[m.group(2).strip()] += 1
-total = sum(counts.values())
+# "not checked": mutants outside the target's name globs (the envs target's reset code); not part of the score.
+total = sum(v for k, v in counts.items() if k != "not checked")
 killed = counts.get("killed", 0)
-print(", ".join(f"{k}: {v}" for k, v in sorted(counts.items())), f"(total {total})")
+print(", ".join(f"{k}: {v}" for k, v in sorted(counts.items())))
 if total:
-    print(f"score (killed / all): {killed}/{total} = {100.0 * killed / total:.1f} %")
+    print(f"score (killed / checked): {killed}/{total} = {100.0 * killed / total:.1f} %")
 PY
   echo
   echo "surviving mutants:"
