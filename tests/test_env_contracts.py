@@ -399,7 +399,7 @@ def test_noise_free_inner_loop_gets_the_sample_k_and_the_true_state(make_env, cl
 def _short(cls, **kwargs):
     if cls is JointTrackingEnv:
         return cls(controller="computed_torque", episode_seconds=0.1, **kwargs)
-    return cls(controller="osc_inverse_dynamics", radius=0.0, frequency=10.0, cycles=1, **kwargs)
+    return cls(controller="osc_inverse_dynamics", radius=0.01, frequency=10.0 / 3.0, cycles=1, **kwargs)  # 0.3 s, moving
 
 
 @pytest.mark.parametrize("cls", [JointTrackingEnv, CartesianTrackingEnv], ids=["joint", "cartesian"])
@@ -409,12 +409,13 @@ def test_episode_bookkeeping_time_truncation_and_the_end_of_step_sample(make_env
     with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
         env.step(np.zeros(N))
     env.reset(seed=0)
-    assert env.episode_steps == 5
-    for i in range(5):
+    steps = env.episode_steps
+    assert steps == (5 if cls is JointTrackingEnv else 15)
+    for i in range(steps):
         obs, _, terminated, truncated, info = env.step(np.zeros(N))
         end = (i + 1) * env.frame_skip
         q, qd = env.robot.state()
-        assert terminated is False and truncated is (i == 4) and info["time"] == pytest.approx((i + 1) * env.control_dt, rel=1e-12)
+        assert terminated is False and truncated is (i == steps - 1) and info["time"] == pytest.approx((i + 1) * env.control_dt, rel=1e-12)
         if cls is JointTrackingEnv:
             np.testing.assert_allclose(info["tracking_error"], env._ref_q[end] - q, rtol=0, atol=1e-15)
             np.testing.assert_array_equal(obs[2 * N:5 * N], np.concatenate(_references(env, end)).astype(np.float32))
@@ -490,3 +491,100 @@ def test_quintic_via_points_span_the_amplitude_about_the_centre(panda):
         dev.append((traj.points[1:] - traj.points[0]) / cfg.amplitude)
     dev = np.concatenate(dev)
     assert np.abs(dev).max() <= 1.0 + 1e-12 and dev.min() < -0.9 and dev.max() > 0.9
+
+
+@pytest.mark.parametrize("cls", [JointTrackingEnv, CartesianTrackingEnv], ids=["joint", "cartesian"])
+def test_finite_torque_divergence_is_unstable_and_ends_the_episode(make_env, cls):
+    """A full-effort raw torque on the light wrist drives it past 20× its speed limit with finite torques: the
+    step is unstable (reward −penalty, the last finite observation repeated in a fresh array, errors inf, no NaN),
+    and the episode is over."""
+    env = make_env(cls, unstable_penalty=37.5, **({"episode_seconds": 2.0} if cls is JointTrackingEnv else {"cycles": 1}))
+    obs, _ = env.reset(seed=0)
+    a = np.zeros(N)
+    a[-1] = 1.0
+    for _ in range(50):
+        previous = obs
+        obs, reward, _, truncated, info = env.step(a)
+        if info["unstable"]:
+            break
+    assert info["unstable"] and truncated and reward == -37.5 and np.isfinite(info["torque_variation"])
+    np.testing.assert_array_equal(obs, previous)
+    assert not np.shares_memory(obs, previous)
+    if cls is JointTrackingEnv:
+        assert info["tracking_error"].dtype == float and not np.any(np.isnan(info["tracking_error"]))
+    else:
+        assert info["position_error"] == np.inf and info["orientation_error"] == np.inf
+        assert info["pose_error"].shape == (6,) and np.all(np.isinf(info["pose_error"]))
+        assert info["q"].dtype == float and info["qd"].shape == (N,) and not np.any(np.isinf(info["qd"]))
+    with pytest.raises(RuntimeError, match="the episode has ended"):
+        env.step(a)
+
+
+class _Alternating:
+    """Full effort on joint 1 on every other physics step, else zero."""
+
+    def __init__(self, effort):
+        self.effort, self.k = effort, 0
+
+    def reset(self):
+        self.k = 0
+
+    def __call__(self, state, reference, residual=None):
+        tau = np.zeros(len(state.q))
+        tau[0] = self.effort if self.k % 2 == 0 else 0.0
+        self.k += 1
+        return tau
+
+
+@pytest.mark.parametrize("cls", [JointTrackingEnv, CartesianTrackingEnv], ids=["joint", "cartesian"])
+def test_partial_saturation_and_its_torque_variation(make_env, cls):
+    env = make_env(cls, controller=_Alternating(87.0), **({"episode_seconds": 1.0} if cls is JointTrackingEnv else {"cycles": 1}))
+    env.reset(seed=0)
+    _, _, _, _, first = env.step(np.zeros(N))
+    _, _, _, _, second = env.step(np.zeros(N))
+    assert env.effort[0] == 87.0
+    assert first["saturation"] == 0.5 and second["saturation"] == 0.5
+    assert first["torque_variation"] == pytest.approx(19 * 87.0, rel=1e-12)  # 19 jumps inside the first step
+    assert second["torque_variation"] == pytest.approx(20 * 87.0, rel=1e-12)  # and one more across the boundary
+
+
+class _RaisesValueError:
+    def reset(self):
+        pass
+
+    def __call__(self, state, reference, residual=None):
+        raise ValueError("the controller's own message")
+
+
+class _WrongShape(_RaisesValueError):
+    def __call__(self, state, reference, residual=None):
+        return np.zeros(3)
+
+
+@pytest.mark.parametrize("cls", [JointTrackingEnv, CartesianTrackingEnv], ids=["joint", "cartesian"])
+def test_controller_errors_are_named_or_passed_on(make_env, cls):
+    extra = {"episode_seconds": 1.0} if cls is JointTrackingEnv else {"cycles": 1}
+    env = make_env(cls, controller=_WrongShape(), **extra)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"the controller returned a torque of shape \(3,\); expected \(7,\)"):
+        env.step(np.zeros(N))
+    env = make_env(cls, controller=_RaisesValueError(), **extra)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="the controller's own message"):
+        env.step(np.zeros(N))
+
+
+@pytest.mark.xfail(strict=True, reason="bug: _shape_multisine ends on a swing normalization after the last time "
+                   "compression, which raises the speed again: peaks 0.43 and 0.45 rad/s against the 0.4 bound on joints "
+                   "2 and 3 (robot_envs/trajectories.py); remove this xfail with the fix")
+def test_multisine_respects_a_binding_velocity_limit(panda):
+    """Peak speed ≤ max_speed_fraction × the velocity limit where the limit binds (0.5 rad/s here: 0.8 × 0.5 is
+    below the 0.6 rad/s the time compression aims at, and above the ~0.28 rad/s that a ±0.45 rad swing at the
+    lowest frequency, 0.1 Hz, needs — with a lower limit the swing wins, and the speed bound is not met)."""
+    from robot_envs.trajectories import TrajectoryConfig
+
+    limit = np.full(panda.nq, 0.5)
+    traj = make_trajectory("multisine", np.random.default_rng(0), panda.home, panda.lower, panda.upper, 10.0,
+                           TrajectoryConfig(), velocity_limit=limit)
+    peak = np.abs(traj.sample(np.linspace(0, 10, 2001))[1]).max(axis=0)
+    assert np.all(peak <= 0.8 * 0.5 * 1.001) and peak.max() > 0.39, peak
