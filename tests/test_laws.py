@@ -516,13 +516,14 @@ def test_adaptive_freezes_exactly_while_the_commanded_torque_exceeds_a_limit(mod
     np.testing.assert_allclose(always.pi_hat - always.pi0, step, rtol=1e-12, atol=0)
 
 
-def test_robust_default_rho_is_the_margin_times_the_largest_uncertainty_on_the_references(model):
+@pytest.mark.parametrize("payload", [1.5, 0.01])  # α > 1 and ‖η‖ > 1 rad/s², then both below 1
+def test_robust_default_rho_is_the_margin_times_the_largest_uncertainty_on_the_references(model, payload):
     """ρ = rho_margin · max ‖η‖ over the default references (seeds 0–2, 61 samples each), η = q̈ − q̄̈ the
     acceleration error when the nominal model's torque B̂q̄̈ + n̂ drives the plant with the payload — here by
     the loaded model's forward dynamics (ABA), not by the controller's algebra; α = max ‖I − B⁻¹B̂‖₂."""
     from baselines.gains import reference_states
 
-    payload, margin = 1.5, 2.5
+    margin = 2.5
     ctrl = baselines.make("robust", model, DT, uncertainty_payload=payload, rho_margin=margin)
     loaded = model.perturbed(payload_mass=payload)
     worst, alpha = 0.0, 0.0
@@ -532,13 +533,14 @@ def test_robust_default_rho_is_the_margin_times_the_largest_uncertainty_on_the_r
         alpha = max(alpha, np.linalg.norm(np.eye(model.nq) - np.linalg.inv(loaded.inertia_matrix(q)) @ model.inertia_matrix(q), 2))
     assert ctrl.rho == pytest.approx(margin * worst, rel=1e-9)
     assert ctrl.alpha == pytest.approx(alpha, rel=1e-9)
+    assert (worst > 1 and alpha > 1) if payload > 1 else (worst < 1 and alpha < 1)
 
 
 @pytest.mark.parametrize("name, gains", [
     ("adaptive", {"adaptation_rate": 0.0}), ("adaptive", {"adaptation_rate": 0.5}), ("adaptive", {"normalization": 0.5}),
     ("adaptive", {"zeta": 0.51}),
     ("robust", {"rho_margin": 1.0}), ("robust", {"rho_margin": 1.5}), ("robust", {"sliding_slope": 0.5}),
-    ("robust", {"layer_gain_dt": 1.99}),
+    ("robust", {"layer_gain_dt": 1.99}), ("robust", {"omega_n": 10.0, "zeta": 1.5, "sliding_slope": 29.0}),
     ("clik_pinv", {"k": 0.5}), ("clik_nullspace", {"k0": 0.0}), ("clik_nullspace", {"k0": 0.5}),
     ("clik_nullspace", {"control_joints": (0, 3)}), ("clik_augmented", {"arm_joints": (0, 3, 6)}),
     ("osc_pd_gravity", {"kp_position": 0.5, "kd_position": 0.0 + 1e-3, "null_damping": 0.0}),
@@ -696,3 +698,44 @@ def test_clik_augmented_wraps_the_arm_angle_error(model):
     ctrl(state, ref)
     assert ctrl.diagnostics["arm_angle"] == pytest.approx(psi, rel=1e-12)
     assert j_psi @ ctrl.qd_r == pytest.approx(k_psi * -0.1, rel=1e-8)
+
+
+def test_osc_default_gains_scale_with_zeta(model):
+    w, _ = _spec(model)
+    z = 0.8
+    J, B = model.jacobian(model.home), model.inertia_matrix(model.home)
+    lam = np.diag(np.linalg.inv(J @ np.linalg.inv(B) @ J.T))
+    pdg = baselines.make("osc_pd_gravity", model, DT, zeta=z)
+    np.testing.assert_allclose(pdg.kd, 2 * z * w * np.r_[[lam[:3].mean()] * 3, [lam[3:].mean()] * 3], rtol=1e-9)
+    assert pdg.null_damping == pytest.approx(2 * z * w, rel=1e-15)
+
+
+def test_clik_augmented_reference_axis_and_feedforward_column(model):
+    """The arm angle is measured from the plane through the shoulder–wrist line and `reference_axis`; the
+    feed-forward part (differentiate_feedback=False) solves [J; J_ψ] q̇ = [x̄̇; 0]."""
+    axis = (1.0, 0.0, 0.0)
+    ctrl = baselines.make("clik_augmented", model, DT, k=37.0, reference_axis=axis, differentiate_feedback=False)
+    state = _clik_state(model)
+    ref = _pose_reference(model, state.q)
+    ctrl(state, ref)
+    psi, j_psi, _ = model.arm_angle(state.q, axis=axis)
+    assert ctrl.diagnostics["arm_angle"] == pytest.approx(psi, rel=1e-12)
+    assert abs(psi - model.arm_angle(state.q)[0]) > 0.1
+    np.testing.assert_allclose(np.vstack([model.jacobian(state.q), j_psi]) @ ctrl.qd_ff, np.r_[ref.v, 0.0], rtol=0, atol=1e-10)
+
+
+def test_clik_augmented_damping_just_below_the_threshold(model):
+    """σ_min([J; J_ψ]) just under the threshold σ₀ (and σ_min(J) above it): λ² = σ₀² − σ_min² is small, so the
+    damped arm-angle step is dominated by it."""
+    q = _clik_state(model).q
+    J = model.jacobian(q)
+    s_aug = np.linalg.svd(np.vstack([J, model.arm_angle(q)[1]]), compute_uv=False)[-1]
+    s0 = 1.02 * s_aug
+    assert np.linalg.svd(J, compute_uv=False)[-1] > s0
+    ctrl = baselines.make("clik_augmented", model, DT, k=37.0, singular_threshold=s0)
+    p, R = model.forward_kinematics(q)
+    xd = np.array([0.05, -0.02, 0.03, 0.1, -0.05, 0.02])
+    ctrl(JointState(q, np.zeros(model.nq), 0.0), CartesianReference(p, R, xd, np.zeros(6)))
+    expected, algorithmic = _augmented_singular_law(model, q, xd, s0, 0.0)
+    assert algorithmic
+    np.testing.assert_allclose(ctrl.qd_r, expected, rtol=0, atol=1e-9)
