@@ -588,3 +588,20 @@ def test_multisine_respects_a_binding_velocity_limit(panda):
                            TrajectoryConfig(), velocity_limit=limit)
     peak = np.abs(traj.sample(np.linspace(0, 10, 2001))[1]).max(axis=0)
     assert np.all(peak <= 0.8 * 0.5 * 1.001) and peak.max() > 0.39, peak
+
+
+def test_cartesian_info_carries_the_controllers_diagnostics(make_env):
+    env = make_env(CartesianTrackingEnv, controller="clik_dls", cycles=1)
+    _, info = env.reset(seed=0)
+    _, _, _, _, info = env.step(np.zeros(N))
+    assert info["controller"] == env.controller.diagnostics and "damping" in info["controller"]
+    assert info["controller"] is not env.controller.diagnostics  # a copy: later steps do not rewrite it
+
+
+@pytest.mark.parametrize("cls", [JointTrackingEnv, CartesianTrackingEnv], ids=["joint", "cartesian"])
+def test_raw_torque_with_noise_is_the_clipped_action_times_effort(make_env, cls):
+    env = make_env(cls, encoder_noise_std=1e-3, torque_noise_std=0.1, control_dt=1e-3, physics_dt=1e-3,
+                   **({"episode_seconds": 0.1} if cls is JointTrackingEnv else {"cycles": 1}))
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(BIG)
+    np.testing.assert_allclose(info["torque"], np.clip(BIG, -1, 1) * env.effort, rtol=0, atol=1e-12)
