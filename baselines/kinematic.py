@@ -239,9 +239,10 @@ class CLIKWeighted(_CLIK):
     def setup(self):
         super().setup()
         w = self.gains.weights
-        self.w_inv = None if w is None else 1.0 / per_joint(w, self.n, "weights")
-        if self.w_inv is not None and not np.all(self.w_inv > 0):
+        weights = None if w is None else per_joint(w, self.n, "weights")
+        if weights is not None and not np.all(weights > 0):
             raise ValueError(f"weights must be > 0, got {w}")
+        self.w_inv = None if weights is None else 1.0 / weights
 
     def joint_velocity(self, q, J, xd):
         if self.w_inv is None:

@@ -183,6 +183,10 @@ def _pose_reference(model, q, seed=0):
                               rng.uniform(-0.1, 0.1, 6), rng.uniform(-0.5, 0.5, 6))
 
 
+#: CLIK laws written out without the correction cap (tested on its own in test_clik_first_call_law).
+UNCAPPED = {"max_correction_speed": 1e3, "max_correction_rate": 1e3}
+
+
 def _pose_error(model, q, ref):
     p, R = model.forward_kinematics(q)
     return np.concatenate([ref.p - p, pin.log3(ref.R @ R.T)])
@@ -221,7 +225,7 @@ def test_clik_first_call_law(model, variant):
     extra, inverse = CLIK_INVERSES[variant]
     omega_n, zeta, k = 13.0, 0.9, 37.0
     name = "clik_weighted" if variant == "clik_weighted_diag" else variant
-    ctrl = baselines.make(name, model, DT, omega_n=omega_n, zeta=zeta, k=k, **extra)
+    ctrl = baselines.make(name, model, DT, omega_n=omega_n, zeta=zeta, k=k, **extra, **UNCAPPED)
     state = _clik_state(model)
     ref = _pose_reference(model, state.q)
     J = model.jacobian(state.q)
@@ -229,6 +233,12 @@ def test_clik_first_call_law(model, variant):
     qd_r = inverse(model, state.q, J) @ (ref.v + k * x_err)
     tau = ctrl(state, ref)
     np.testing.assert_allclose(ctrl.qd_r, qd_r, rtol=0, atol=1e-9)
+    # The correction K x̃ capped in norm, linear and angular part apart.
+    caps = np.array([0.5, 0.5]) * [np.linalg.norm(k * x_err[:3]), np.linalg.norm(k * x_err[3:])]
+    capped = baselines.make(name, model, DT, omega_n=omega_n, zeta=zeta, k=k, **extra,
+                            max_correction_speed=caps[0], max_correction_rate=caps[1])
+    capped(state, ref)
+    np.testing.assert_allclose(capped.qd_r, inverse(model, state.q, J) @ (ref.v + 0.5 * k * x_err), rtol=0, atol=1e-9)
     wrong_k = inverse(model, state.q, J) @ (ref.v + 0.5 * k * x_err)
     assert np.abs(wrong_k - qd_r).max() > 1e-3
     _check(tau, _inner_loop(model, omega_n, zeta, state.q, state.qd, state.q, qd_r, 0.0),
@@ -298,7 +308,8 @@ def test_clik_reference_is_clamped_to_the_joint_limits(model, side):
     first = baselines.make("clik_pinv", model, DT)
     first(state, ref, r)
     np.testing.assert_allclose(first.q_r[free], q[free] + DT * first.qd_r[free], rtol=0, atol=1e-15)
-    assert (q[j] + DT * first.qd_r[j] - limit) * sign > 5e-4  # unclamped it would be past the limit
+    assert first.qd_r[j] == 0.0  # held at the limit: a position reference, no velocity feed-forward
+    assert (q[j] + DT * r[j] - limit) * sign > 5e-4  # the residual alone would have carried it past the limit
 
 
 def test_clik_velocity_limit_scales_qd_r_uniformly(model):
@@ -320,7 +331,7 @@ def test_clik_velocity_limit_scales_qd_r_uniformly(model):
 def test_clik_nullspace_adds_the_projected_gradient(model):
     """q̇_r = J†(x̄̇ + K x̃) + (I − J†J) k₀ ∂w/∂q, ∂w/∂q of the joint-limit objective written out here."""
     k0, k = 15.0, 37.0
-    ctrl = baselines.make("clik_nullspace", model, DT, objective="joint_limits", k0=k0, k=k)
+    ctrl = baselines.make("clik_nullspace", model, DT, objective="joint_limits", k0=k0, k=k, **UNCAPPED)
     state = _clik_state(model)
     ref = _pose_reference(model, state.q)
     J = model.jacobian(state.q)
@@ -336,7 +347,7 @@ def test_clik_nullspace_adds_the_projected_gradient(model):
 def test_clik_augmented_solves_the_square_system(model):
     """Away from singularities [J; J_ψ] q̇_r = [x̄̇ + K x̃; K_ψ(ψ̄ − ψ)], ψ̄ the first call's ψ (so 0 there)."""
     k = 37.0
-    ctrl = baselines.make("clik_augmented", model, DT, k=k)
+    ctrl = baselines.make("clik_augmented", model, DT, k=k, **UNCAPPED)
     state = _clik_state(model)
     ref = _pose_reference(model, state.q)
     ctrl(state, ref)
@@ -382,10 +393,12 @@ def test_osc_pd_gravity_law(model):
     J, B = model.jacobian(q), model.inertia_matrix(q)
     kp, kd = np.r_[[kpp] * 3, [kpo] * 3], np.r_[[kdp] * 3, [kdo] * 3]
     lam = np.linalg.inv(J @ np.linalg.inv(B) @ J.T)
-    task = J.T @ (kp * _pose_error(model, q, ref) - kd * (J @ qd))
+    # The default damping="error": K_D(x̄̇ − Jq̇), as the joint-space pd_gravity's K_D q̃̇.
+    task = J.T @ (kp * _pose_error(model, q, ref) + kd * (ref.v - J @ qd))
     null = -k_n * (B - J.T @ lam @ J) @ qd
     _check(ctrl(state, ref), model.gravity(q) + task + null, {"no null damping": model.gravity(q) + task,
-                                                              "+K_D": model.gravity(q) + J.T @ (kp * _pose_error(model, q, ref) + kd * (J @ qd)) + null})
+                                                              "+K_D": model.gravity(q) + J.T @ (kp * _pose_error(model, q, ref) - kd * (ref.v - J @ qd)) + null,
+                                                              "damping on Jq̇ only": model.gravity(q) + J.T @ (kp * _pose_error(model, q, ref) - kd * (J @ qd)) + null})
 
 
 @pytest.mark.parametrize("name", ["osc_pd_gravity", "osc_inverse_dynamics"])
@@ -478,9 +491,6 @@ def test_bad_gains_are_named(model, name, gains, match):
         baselines.make(name, model, DT, **gains)
 
 
-@pytest.mark.filterwarnings("ignore:divide by zero:RuntimeWarning")
-@pytest.mark.xfail(strict=True, reason="bug: a zero weight gives W⁻¹ = inf, which passes the `w_inv > 0` check "
-                   "(baselines/kinematic.py CLIKWeighted.setup); remove this xfail with the fix")
 def test_zero_clik_weight_is_rejected(model):
     with pytest.raises(ValueError, match="weights must be > 0"):
         baselines.make("clik_weighted", model, DT, weights=[1, 1, 1, 0, 1, 1, 1])
@@ -518,16 +528,18 @@ def test_adaptive_freezes_exactly_while_the_commanded_torque_exceeds_a_limit(mod
 
 @pytest.mark.parametrize("payload", [1.5, 0.01])  # α > 1 and ‖η‖ > 1 rad/s², then both below 1
 def test_robust_default_rho_is_the_margin_times_the_largest_uncertainty_on_the_references(model, payload):
-    """ρ = rho_margin · max ‖η‖ over the default references (seeds 0–2, 61 samples each), η = q̈ − q̄̈ the
+    """ρ = rho_margin · max ‖η‖ over the default references (the tuning seeds), η = q̈ − q̄̈ the
     acceleration error when the nominal model's torque B̂q̄̈ + n̂ drives the plant with the payload — here by
     the loaded model's forward dynamics (ABA), not by the controller's algebra; α = max ‖I − B⁻¹B̂‖₂."""
     from baselines.gains import reference_states
+    from baselines.joint import _SIZING_SAMPLES
+    from robot_envs.seeds import TUNING_SEEDS
 
     margin = 2.5
     ctrl = baselines.make("robust", model, DT, uncertainty_payload=payload, rho_margin=margin)
     loaded = model.perturbed(payload_mass=payload)
     worst, alpha = 0.0, 0.0
-    for q, qd, qdd in zip(*reference_states(model, seeds=range(3), samples=61)):
+    for q, qd, qdd in zip(*reference_states(model, seeds=TUNING_SEEDS, samples=_SIZING_SAMPLES)):
         qdd_plant = loaded.forward_dynamics(q, qd, model.inverse_dynamics(q, qd, qdd))
         worst = max(worst, np.linalg.norm(qdd_plant - qdd))
         alpha = max(alpha, np.linalg.norm(np.eye(model.nq) - np.linalg.inv(loaded.inertia_matrix(q)) @ model.inertia_matrix(q), 2))
@@ -604,7 +616,7 @@ def test_clik_dls_schedule_and_its_diagnostics(model):
     J = model.jacobian(state.q)
     w = np.sqrt(np.linalg.det(J @ J.T))
     for w0 in (2.0 * w, 0.5 * w):
-        ctrl = baselines.make("clik_dls", model, DT, limit_velocity=False, manipulability_threshold=w0, damping_max=0.3, k=37.0)
+        ctrl = baselines.make("clik_dls", model, DT, limit_velocity=False, manipulability_threshold=w0, damping_max=0.3, k=37.0, **UNCAPPED)
         ctrl(state, ref)
         lam2 = 0.3**2 * (1 - (w / w0) ** 2) if w < w0 else 0.0
         expected = J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), ref.v + 37.0 * _pose_error(model, state.q, ref))
