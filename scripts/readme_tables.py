@@ -30,7 +30,8 @@ RESULTS_DIR = os.path.join("docs", "results")
 PAGES = (os.path.join("docs", "joint_tracking.md"), os.path.join("docs", "cartesian_tracking.md"))
 #: What --collect copies from a runs/ directory: the data the tables need, and the pages' plots.
 DATA = ("evaluate/results.json", "evaluate/cartesian/results.json", "evaluate/cartesian/episodes.csv")
-PLOTS = {"evaluate/error_vs_time.png": "docs/error_vs_time.png", "evaluate/cartesian/cartesian.png": "docs/cartesian.png"}
+PLOTS = {"evaluate/error_vs_time.png": "docs/error_vs_time.png", "evaluate/torque_vs_time.png": "docs/torque_vs_time.png",
+         "evaluate/cartesian/cartesian.png": "docs/cartesian.png"}
 
 
 def _fmt(x: float, digits: int = 3) -> str:
