@@ -287,6 +287,37 @@ def _anti_windup_by_hand(model, q, qd, q_r, xd, omega_n, gap=0.05, dt=1e-3):
     return held, kd * (qd_ref - qd) + kp * (base - q), scaled
 
 
+def test_clik_anti_windup_scales_the_whole_step_by_the_tightest_joint(model):
+    """The scaled branch with a factor strictly inside (0, 1): every joint but one starts a fraction of its step
+    short of the band's edge (0.15 where it moves up, 0.25 down), so holding them would keep that fraction of
+    their motion and the free joint's whole one — the free joint chosen so that this bends the task motion by
+    more than 60°; the law then moves every joint by the tightest fraction, 0.15, of its step, with no
+    feed-forward (_anti_windup_by_hand)."""
+    rng = np.random.default_rng(11)
+    q, qd = random_q(model, rng, 0.2), rng.normal(scale=0.1, size=model.nq)
+    xd = np.array([0.05, -0.02, 0.03, 0.1, -0.05, 0.02])
+    J = model.jacobian(q)
+    step = 1e-3 * (J.T @ np.linalg.solve(J @ J.T, xd))
+    fraction = np.where(step > 0, 0.15, 0.25)
+
+    def cosine(free):
+        kept = J @ np.where(np.arange(model.nq) == free, step, fraction * step)
+        return float((J @ step) @ kept / np.linalg.norm(J @ step) / np.linalg.norm(kept))
+
+    free = min(range(model.nq), key=cosine)
+    others = np.arange(model.nq) != free
+    assert cosine(free) < 0.5 and np.any(others & (step > 0)) and np.any(others & (step < 0))
+    ctrl = CLIKPseudoInverse(model, 1e-3)
+    ctrl.q_r = q + np.where(others, np.sign(step) * 0.05 - fraction * step, 0.0)
+    q_r = ctrl.q_r.copy()
+    tau = ctrl(JointState(q, qd, 0.0), _reference(model, q, xd))
+    expected_next, y, scaled = _anti_windup_by_hand(model, q, qd, q_r, xd, omega_n=ctrl.spec.omega_n)
+    assert scaled and ctrl.diagnostics["reference_scaled"] is True
+    np.testing.assert_allclose(expected_next, q_r + 0.15 * step, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ctrl.q_r, expected_next, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tau, model.inverse_dynamics(q, qd, y), atol=1e-9)
+
+
 @pytest.mark.parametrize("scaled", [False, True])
 def test_clik_anti_windup_holds_or_scales_the_reference_near_q(model, scaled):
     """One call against the law by hand (_anti_windup_by_hand). The reference runs 0.2 rad ahead of q in the
