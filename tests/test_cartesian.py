@@ -150,6 +150,7 @@ def test_residual_acts_in_the_controllers_command_space(env_factory):
     ({"obstacle": "yes"}, "obstacle must be True or False"),
     ({"controller": "clik_pinv", "controller_kwargs": {"k": 2000}}, "k·dt"),
     ({"controller": "clik_pinv", "controller_kwargs": {"tracking_gap_bound": 0.0}}, "tracking_gap_bound"),
+    ({"controller": "clik_pinv", "controller_kwargs": {"max_correction_rate": 0.0}}, "max_correction_speed and max_correction_rate must be > 0"),
     ({"controller": "clik_dls", "controller_kwargs": {"task_feedback": "pose"}}, "measured, reference"),
     ({"controller": "osc_pd_gravity", "controller_kwargs": {"damping": "joint"}}, "error, velocity"),
 ])
