@@ -118,7 +118,9 @@ def _centre_and_amplitude(rng, home, lower, upper, cfg: TrajectoryConfig):
 def _shape_multisine(traj: MultiSine, amplitude: np.ndarray, horizon: float, config: TrajectoryConfig, velocity_limit) -> MultiSine:
     """Make the realised swing over the horizon exactly ±amplitude about the centre (the sum of the sine
     amplitudes only bounds it), and compress time until each joint whose amplitude allows it reaches
-    min_peak_speed, never beyond max_speed_fraction of its velocity limit."""
+    min_peak_speed, never beyond max_speed_fraction of its velocity limit — where that limit binds, the joint is
+    slowed down again after the last normalization, and if the swing cannot be had within the limit the swing
+    gives way."""
     t = np.linspace(0.0, horizon, int(horizon * 200) + 1)
     centre0 = traj.centre
 
@@ -140,7 +142,22 @@ def _shape_multisine(traj: MultiSine, amplitude: np.ndarray, horizon: float, con
             break
         traj = MultiSine(traj.centre, traj.amplitudes, traj.omegas * scale[:, None], traj.phases)
     # The swing is the promise: end on a normalization (a last time compression may have changed it).
-    return normalized(traj)
+    traj = normalized(traj)
+    if velocity_limit is None:
+        return traj
+    # Where the velocity limit binds, that normalization can raise the speed past it again: slow those joints
+    # down and re-normalize until both hold; if they still do not (the swing needs more speed than the limit
+    # allows), the speed bound wins and the swing is scaled down.
+    bound = config.max_speed_fraction * np.asarray(velocity_limit, float)
+    for _ in range(20):
+        peak = np.abs(traj.sample(t)[1]).max(axis=0)
+        if np.all(peak <= bound * (1 + 1e-4)):
+            return traj
+        slow = np.minimum(1.0, bound / np.maximum(peak, 1e-9))
+        traj = normalized(MultiSine(traj.centre, traj.amplitudes, traj.omegas * slow[:, None], traj.phases))
+    peak = np.abs(traj.sample(t)[1]).max(axis=0)
+    gain = np.minimum(1.0, bound / np.maximum(peak, 1e-9))
+    return MultiSine(traj.centre, traj.amplitudes * gain[:, None], traj.omegas, traj.phases)
 
 
 def make_trajectory(kind: str, rng: np.random.Generator, home, lower, upper, duration: float,

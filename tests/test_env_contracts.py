@@ -574,9 +574,6 @@ def test_controller_errors_are_named_or_passed_on(make_env, cls):
         env.step(np.zeros(N))
 
 
-@pytest.mark.xfail(strict=True, reason="bug: _shape_multisine ends on a swing normalization after the last time "
-                   "compression, which raises the speed again: peaks 0.43 and 0.45 rad/s against the 0.4 bound on joints "
-                   "2 and 3 (robot_envs/trajectories.py); remove this xfail with the fix")
 def test_multisine_respects_a_binding_velocity_limit(panda):
     """Peak speed ≤ max_speed_fraction × the velocity limit where the limit binds (0.5 rad/s here: 0.8 × 0.5 is
     below the 0.6 rad/s the time compression aims at, and above the ~0.28 rad/s that a ±0.45 rad swing at the
