@@ -587,6 +587,19 @@ def test_multisine_respects_a_binding_velocity_limit(panda):
     assert np.all(peak <= 0.8 * 0.5 * 1.001) and peak.max() > 0.39, peak
 
 
+def test_multisine_swing_gives_way_where_the_velocity_limit_cannot_carry_it(panda):
+    """With a 0.05 rad/s limit (0.8 × 0.05 = 0.04 rad/s: a ±0.45 rad swing within 10 s needs at least 0.09 rad/s on
+    average) the speed bound wins: every peak ≤ 0.04 rad/s, the swing smaller than ±0.45 rad but not collapsed."""
+    from robot_envs.trajectories import TrajectoryConfig
+
+    traj = make_trajectory("multisine", np.random.default_rng(0), panda.home, panda.lower, panda.upper, 10.0,
+                           TrajectoryConfig(), velocity_limit=np.full(panda.nq, 0.05))
+    q, qd, _ = traj.sample(np.linspace(0, 10, 2001))
+    swing = 0.5 * (q.max(axis=0) - q.min(axis=0))
+    assert np.all(np.abs(qd).max(axis=0) <= 0.04 * 1.001)
+    assert np.all(swing < 0.45) and np.all(swing > 0.02), swing
+
+
 def test_cartesian_info_carries_the_controllers_diagnostics(make_env):
     env = make_env(CartesianTrackingEnv, controller="clik_dls", cycles=1)
     _, info = env.reset(seed=0)
