@@ -72,9 +72,12 @@ def _evaluate(args) -> int:
               f"results on them are not held out; the evaluation seeds are {','.join(map(str, EVALUATION_SEEDS))}", file=sys.stderr)
     for reason in skipped:
         print(f"evaluate: skipping {reason}")
+    if args.episode_seconds is not None and "cartesian" in selection:
+        print("robot-envs evaluate: note: --episode-seconds applies to JointTracking only; CartesianTracking's episodes "
+              "are set by each case's laps", file=sys.stderr)
     for env, chosen in selection.items():
         if env == "joint":
-            config = joint.EvalConfig(episode_seconds=args.episode_seconds, out_dir=args.out, workers=args.workers,
+            config = joint.EvalConfig(episode_seconds=10.0 if args.episode_seconds is None else args.episode_seconds, out_dir=args.out, workers=args.workers,
                                       plot=not args.no_plot, omega_n=args.omega_n, zeta=args.zeta)
         else:
             config = cart.CartesianEvalConfig(out_dir=os.path.join(args.out, "cartesian"), workers=args.workers,
@@ -188,8 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "Cartesian nominal,elbow_out,elbow_far,obstacle,regulation,noisy,out_of_reach")
     ev.add_argument("--seeds", type=_csv(int), help=f"comma-separated ints (default: the evaluation seeds {','.join(map(str, EVALUATION_SEEDS))}; "
                     f"{TUNING_SEEDS[0]}–{TUNING_SEEDS[-1]} are the tuning seeds the gains were chosen on: allowed, with a warning)")
-    ev.add_argument("--episode-seconds", type=float, default=10.0,
-                    help="JointTracking: episode length for nominal and payload (payload is measured over the last half); regulation runs 3 s")
+    ev.add_argument("--episode-seconds", type=float, default=None,
+                    help="JointTracking only (default 10): episode length for nominal and payload (payload is measured over the last half); "
+                         "regulation runs 3 s. CartesianTracking's episodes are set by each case's laps")
     ev.add_argument("--workers", type=int, default=2, help="parallel worker processes (default: 2)")
     ev.add_argument("--omega-n", type=float, help="closed-loop ω_n (rad/s) for every controller (default: each robot's spec)")
     ev.add_argument("--zeta", type=float, help="closed-loop ζ for every controller (default: each robot's spec)")

@@ -73,6 +73,10 @@ CARTESIAN_CONTROLLERS: dict[str, str] = {
 }
 
 
+#: Every env's registry, to name the env a controller belongs to when it is asked of another.
+REGISTRIES = {"JointTracking-v0": JOINT_CONTROLLERS, "CartesianTracking-v0": CARTESIAN_CONTROLLERS}
+
+
 def load_entry_point(entry_point: str) -> Any:
     module, _, attr = entry_point.partition(":")
     return getattr(importlib.import_module(module), attr)
@@ -82,7 +86,9 @@ def make_controller(controller: Any, model, dt: float, registry: dict[str, str] 
     """A controller from a registered name, a class built as cls(model, dt, **gains), or a ready object."""
     if isinstance(controller, str):
         if controller not in registry:
-            raise ValueError(f"unknown controller '{controller}'; choose one of: {', '.join(registry)}")
+            elsewhere = [env for env, names in REGISTRIES.items() if controller in names and names is not registry]
+            where = f" ('{controller}' is a {elsewhere[0]} controller)" if elsewhere else ""
+            raise ValueError(f"unknown controller '{controller}'{where}; choose one of: {', '.join(registry)}")
         controller = load_entry_point(registry[controller])
     if isinstance(controller, type):
         return controller(model, dt, **gains)

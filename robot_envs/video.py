@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,6 +63,7 @@ def record(config: RecordConfig) -> dict:
                    **config.env_kwargs)
     try:
         u = env.unwrapped
+        os.makedirs(os.path.dirname(os.path.abspath(config.out)), exist_ok=True)
         writer = _writer(config.out, fps=1.0 / u.control_dt)
         total, unstable, frames = 0.0, False, 0
         zero = np.zeros(env.action_space.shape, dtype=np.float32)

@@ -136,6 +136,13 @@ def test_residual_acts_in_the_controllers_command_space(env_factory):
 
 
 # -- bad input ------------------------------------------------------------------------------------------
+def test_a_controller_of_the_other_env_is_named_as_such():
+    with pytest.raises(ValueError, match=r"'clik_pinv' is a CartesianTracking-v0 controller\); choose one of: pid"):
+        gym.make("robot_envs/JointTracking-v0", controller="clik_pinv")
+    with pytest.raises(ValueError, match=r"'pd_gravity' is a JointTracking-v0 controller\); choose one of: clik_pinv"):
+        gym.make(ENV_ID, controller="pd_gravity")
+
+
 @pytest.mark.parametrize("kwargs, match", [
     ({"path": "spiral"}, "circle, lemniscate, line, random"),
     ({"controller": "computed_torque"}, "clik_pinv"),

@@ -136,11 +136,13 @@ def test_robot_envs_does_not_import_baselines_or_agents_until_a_controller_is_na
     assert out.returncode == 0, out.stderr
 
 
-def test_cartesian_evaluate_writes_outputs(tmp_path):
+def test_cartesian_evaluate_writes_outputs(tmp_path, capsys):
     from robot_envs.cli import main
 
     main(["evaluate", "--env", "cartesian", "--controllers", "clik_pinv,clik_nullspace:obstacle", "--robots", "panda",
-          "--cases", "elbow_out,obstacle", "--seeds", "100", "--workers", "1", "--out", str(tmp_path)])
+          "--cases", "elbow_out,obstacle", "--seeds", "100", "--workers", "1", "--episode-seconds", "1", "--out", str(tmp_path)])
+    # --episode-seconds is JointTracking's: said, not silently ignored.
+    assert "--episode-seconds applies to JointTracking only" in capsys.readouterr().err
     rows = json.load(open(tmp_path / "cartesian" / "results.json"))["rows"]
     # The obstacle objective runs only where there is an obstacle.
     assert {(r["controller"], r["case"]) for r in rows} == {("clik_pinv", "elbow_out"), ("clik_pinv", "obstacle"),

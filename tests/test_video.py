@@ -13,7 +13,7 @@ from robot_envs.video import INSTALL_HINT, RecordConfig, record
 
 def test_record_writes_a_playable_mp4(tmp_path):
     imageio = pytest.importorskip("imageio.v2")
-    out = str(tmp_path / "joint.mp4")
+    out = str(tmp_path / "new" / "joint.mp4")  # a directory that does not exist yet: record makes it
     result = record(RecordConfig(out=out, env="joint", controller="computed_torque", seed=100,
                                  env_kwargs={"episode_seconds": 0.4}))
     assert result["frames"] == 21 and result["size"] == (480, 360) and not result["unstable"]
