@@ -113,7 +113,10 @@ def build_config(config_cls, values: dict, owner: str):
 
 def per_joint(value, n: int, name: str) -> np.ndarray:
     """A finite per-joint vector from a scalar or an n-vector, or a ValueError that names `name` and n."""
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number or a vector of {n} numbers (one per joint), got {value!r}") from None
     if arr.ndim > 1 or (arr.ndim == 1 and arr.shape[0] != n):
         raise ValueError(f"{name} must be a scalar or a vector of {n} values (one per joint), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):

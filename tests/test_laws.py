@@ -751,3 +751,8 @@ def test_clik_augmented_damping_just_below_the_threshold(model):
     expected, algorithmic = _augmented_singular_law(model, q, xd, s0, 0.0)
     assert algorithmic
     np.testing.assert_allclose(ctrl.qd_r, expected, rtol=0, atol=1e-9)
+
+
+def test_a_gain_of_the_wrong_type_is_named(model):
+    with pytest.raises(ValueError, match=r"gain 'kp' must be a number or a vector of 7 numbers \(one per joint\), got 'a'"):
+        baselines.make("pd_gravity", model, DT, kp="a")
