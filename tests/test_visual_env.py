@@ -36,6 +36,8 @@ def _env(**kwargs) -> VisualServoEnv:
     ({"resolution": (128,)}, "resolution must be (width, height)"),
     ({"camera_fps": 30.0}, "must be a positive multiple of physics_dt"),
     ({"controller_kwargs": {"gain": 1.0}}, "controller_kwargs given without a controller"),
+    ({"residual_gate": -1.0}, "residual_gate must be >= 0"),
+    ({"success_bonus": -1.0}, "success_bonus must be >= 0"),
 ])
 def test_bad_arguments_name_the_problem(kwargs, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
@@ -116,6 +118,48 @@ def test_zero_action_reproduces_the_baseline_law(mount):
             break
     with_law.close()
     raw.close()
+
+
+@pytest.mark.parametrize("gate", [0.0, 8.0])
+def test_residual_is_scaled_by_residual_scale_and_the_error_gate(gate):
+    """With an action a the camera twist is sat(law(state) + a · residual_scale · min(1, ê/g) · [v_max; ω_max]), ê
+    the RMS of measured − desired pixels, written out here on the env's own measurement (free camera, exact
+    features); g = 0 leaves the residual ungated. Checked over frames on both sides of ê = g."""
+    env = _env(mount="free", controller="ibvs_mean", residual_scale=0.3, residual_gate=gate)
+    law = load_entry_point(VISUAL_CONTROLLERS["ibvs_mean"])(env.visual_model, env.control_dt)
+    law.reset()
+    env.reset(seed=VISUAL_TUNING_SEEDS[2])
+    scale = np.array([env.v_max] * 3 + [env.w_max] * 3)
+    a = np.array([0.5, -0.4, 0.3, -0.2, 0.6, -0.1])
+    gates = []
+    for _ in range(40):
+        seen = env._visible
+        e = float(np.sqrt(np.mean(np.sum((env._pixels[seen] - env._desired_pixels[seen]) ** 2, axis=1))))
+        g = min(1.0, e / gate) if gate else 1.0
+        gates.append(g)
+        twist = np.asarray(law(env._state, env.reference, None)) + a * 0.3 * g * scale
+        twist = twist / max(np.linalg.norm(twist[:3]) / env.v_max, np.linalg.norm(twist[3:]) / env.w_max, 1.0)
+        _, _, terminated, truncated, info = env.step(a)
+        np.testing.assert_allclose(info["camera_twist"], twist, rtol=0, atol=1e-12)
+        if terminated or truncated:
+            break
+    if gate:
+        assert max(gates) == 1.0 and min(gates) < 0.5  # both sides of the gate were exercised
+    env.close()
+
+
+def test_success_bonus_is_paid_on_the_step_that_succeeds():
+    """r = −e_rms/error_scale − action_weight‖a‖²/6 + success_bonus · is_success, at every step of a converging
+    episode (free camera, exact features, ibvs_mean, zero residual)."""
+    env = _env(mount="free", controller="ibvs_mean", success_bonus=37.0, error_scale=4.0)
+    env.reset(seed=VISUAL_TUNING_SEEDS[3])
+    for _ in range(100):
+        _, reward, terminated, truncated, info = env.step(np.zeros(6))
+        assert reward == pytest.approx(-info["feature_error_px"] / 4.0 + 37.0 * info["is_success"], abs=1e-12)
+        if terminated or truncated:
+            break
+    assert info["is_success"]
+    env.close()
 
 
 # -- the image Jacobian on the arm ---------------------------------------------------------------------------

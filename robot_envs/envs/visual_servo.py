@@ -103,7 +103,9 @@ class VisualServoEnv(gym.Env):
 
     ## Action Space
     `Box(-1, 1, (6,), float32)`: a camera twist [v; ω] in the camera frame, v = a[:3] · `max_linear_speed`,
-    ω = a[3:] · `max_angular_speed`; with a controller, the residual added to its twist, times `residual_scale`.
+    ω = a[3:] · `max_angular_speed`; with a controller, the residual added to its twist, times `residual_scale`
+    and, with `residual_gate` g > 0 (px), times min(1, ê/g), ê the RMS pixel error the camera measures (1 when no
+    point is seen): a residual that vanishes at the goal, so a learned one cannot hold the camera off it.
     For eye_to_hand the twist is the camera's motion relative to the target: the hand moves the target by its
     opposite. NaN/inf raise; values beyond [-1, 1] are clipped.
 
@@ -122,8 +124,8 @@ class VisualServoEnv(gym.Env):
 
     ## Rewards
     r = −e_rms/`error_scale` − `lost_weight` · (points missing)/n − `action_weight` · ‖a‖²/6, e_rms the RMS pixel
-    error of the visible points (true projections against the desired pixels); −`lost_penalty` when every point is
-    lost; −`unstable_penalty` on an unstable step.
+    error of the visible points (true projections against the desired pixels), + `success_bonus` on the step that
+    succeeds; −`lost_penalty` when every point is lost; −`unstable_penalty` on an unstable step.
 
     ## Starting State
     The desired pose (default above; `options={"desired_camera_pose": [t; θu]}`) and a start drawn about it per seed
@@ -170,12 +172,14 @@ class VisualServoEnv(gym.Env):
     | `robot` | `"panda"` | the arm of eye_in_hand and eye_to_hand |
     | `max_linear_speed`, `max_angular_speed` | `0.25`, `1.0` | the twist's bounds (m/s, rad/s) and the action's scale |
     | `residual_scale` | `0.2` | the residual's range as a fraction of the bounds |
+    | `residual_gate` | `0.0` | g (px): the residual is scaled by min(1, ê/g), ê the measured RMS pixel error; 0: no gate |
     | `null_space_gain` | `10.0` | k₀ of q̇₀ = k₀∇w(q) |
     | `episode_seconds` | `10.0` | episode length (s) |
     | `physics_dt` | `0.001` | physics step (s) |
     | `error_scale` | `10.0` | reward: the pixel error that costs 1 per step |
     | `lost_weight`, `lost_penalty` | `1.0`, `100.0` | reward: per missing fraction; when all are lost |
     | `action_weight` | `1e-3` | reward: weight of ‖a‖²/6 |
+    | `success_bonus` | `0.0` | reward on the step that succeeds |
     | `unstable_penalty` | `100.0` | the reward of an unstable step is −`unstable_penalty` |
     | `render_mode` | `None` | `None`, `"rgb_array"` (480×360: the scene with the camera's image inset ×1.5, the desired features as black crosses), `"human"` |
 
@@ -209,6 +213,7 @@ class VisualServoEnv(gym.Env):
         max_linear_speed: float = 0.25,
         max_angular_speed: float = 1.0,
         residual_scale: float = 0.2,
+        residual_gate: float = 0.0,
         null_space_gain: float = 10.0,
         episode_seconds: float = 10.0,
         physics_dt: float = 1e-3,
@@ -216,6 +221,7 @@ class VisualServoEnv(gym.Env):
         lost_weight: float = 1.0,
         lost_penalty: float = 100.0,
         action_weight: float = 1e-3,
+        success_bonus: float = 0.0,
         unstable_penalty: float = 100.0,
         render_mode: str | None = None,
     ):
@@ -231,7 +237,8 @@ class VisualServoEnv(gym.Env):
                             ("camera_fps", camera_fps), ("physics_dt", physics_dt), ("error_scale", error_scale)):
             if not value > 0:
                 raise ValueError(f"{name} must be > 0, got {value}")
-        for name, value in (("residual_scale", residual_scale), ("null_space_gain", null_space_gain),
+        for name, value in (("residual_scale", residual_scale), ("residual_gate", residual_gate),
+                            ("success_bonus", success_bonus), ("null_space_gain", null_space_gain),
                             ("extrinsic_rotation_error", extrinsic_rotation_error),
                             ("extrinsic_translation_error", extrinsic_translation_error), ("lost_weight", lost_weight),
                             ("lost_penalty", lost_penalty), ("action_weight", action_weight),
@@ -262,6 +269,7 @@ class VisualServoEnv(gym.Env):
         self.obs_image = bool(obs_image)
         self.v_max, self.w_max = float(max_linear_speed), float(max_angular_speed)
         self.residual_scale, self.k0 = float(residual_scale), float(null_space_gain)
+        self.residual_gate, self.success_bonus = float(residual_gate), float(success_bonus)
         self.physics_dt, self.frame_skip = float(physics_dt), int(round(frame_skip))
         self.control_dt = self.frame_skip * self.physics_dt
         self.episode_steps = int(round(episode_seconds * camera_fps))
@@ -500,7 +508,7 @@ class VisualServoEnv(gym.Env):
         if ctrl is None:
             command, space = action * self._twist_scale, "camera_twist"
         else:
-            residual = action * self.residual_scale * self._twist_scale if action.any() else None
+            residual = action * (self.residual_scale * self._gate()) * self._twist_scale if action.any() else None
             command, space = np.asarray(ctrl(self._state, self.reference, residual), dtype=float), self.command_space
         if space == "camera_twist":
             command = _saturate(command, self.v_max, self.w_max)
@@ -531,12 +539,22 @@ class VisualServoEnv(gym.Env):
         if info["all_features_lost"]:
             reward = -self.lost_penalty
         else:
-            reward = -rms / self.error_scale - self.lost_weight * n_lost / self.n_points - self.action_weight * float(action @ action) / 6
+            reward = (-rms / self.error_scale - self.lost_weight * n_lost / self.n_points - self.action_weight * float(action @ action) / 6
+                      + self.success_bonus * info["is_success"])
         truncated = self._step_count >= self.episode_steps
         self._done = terminated or truncated
         if self.render_mode == "human":
             self.render()
         return obs, float(reward), bool(terminated), bool(truncated), info
+
+    def _gate(self) -> float:
+        """min(1, ê/g) of `residual_gate` g, ê the RMS pixel error of the points the camera sees now (1 with no gate
+        or no point seen)."""
+        seen = self._visible
+        if not self.residual_gate or not seen.any():
+            return 1.0
+        error = self._pixels[seen] - self._desired_pixels[seen]
+        return min(1.0, float(np.sqrt(np.mean(np.sum(error**2, axis=1)))) / self.residual_gate)
 
     def _move_arm(self, command: np.ndarray, space: str) -> bool:
         """One camera frame of the arm under the command: the joint reference from the twist (servo: J_c⁺ at every
