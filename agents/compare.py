@@ -29,6 +29,10 @@ from robot_envs import parallel
 from robot_envs.evaluation import grid
 
 VARIANTS = ("residual", "scratch")
+#: Per success env: the metric reported beside the success rate (lower is better): the mean over the evaluation seeds
+#: of steps to converge (visual; a failure counts the episode's length) or of the insertion time (peg; successful
+#: episodes only), per run, then the mean and 95 % t-interval over training seeds like the main metric.
+SECOND_METRIC = {"visual": ("steps_to_converge", "frames"), "peg": ("insert_time", "s")}
 
 
 @dataclass
@@ -119,11 +123,14 @@ def compare(config: CompareConfig, echo=print) -> dict:
         rows.append({"variant": f"{variant} ({config.algo}{' on ' + controller if variant == 'residual' else ''})", "metric": metric,
                      "mean": mean, "ci95": ci, "interval_over": "training seeds", "return": float(np.mean(returns)), "runs": config.seeds,
                      "per_seed": values})
+    add_second_metric(rows, baseline, [[results[(v, s)]["summary"] for s in range(config.seeds)] for v in VARIANTS], key)
     os.makedirs(out, exist_ok=True)
     for r in rows:
-        echo(f"{r['variant']:<32} {metric} {r['mean']:.4g} ±{r['ci95']:.2g} (95 % over {r['interval_over']}), return {r['return']:.4g}")
+        second = f", {r['second_metric']} {r['second_mean']:.4g} ±{r['second_ci95']:.2g}" if "second_metric" in r else ""
+        echo(f"{r['variant']:<32} {metric} {r['mean']:.4g} ±{r['ci95']:.2g} (95 % over {r['interval_over']}){second}, return {r['return']:.4g}")
     with open(os.path.join(out, "compare.csv"), "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=["variant", "metric", "mean", "ci95", "interval_over", "return", "runs"], extrasaction="ignore")
+        writer = csv.DictWriter(f, fieldnames=["variant", "metric", "mean", "ci95", "interval_over", "return", "runs", "second_metric",
+                                               "second_mean", "second_ci95"], extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
     summary = {"env_id": run["env_id"], "env_kwargs": {**run["env_kwargs"], "controller": controller}, "algo": config.algo,
@@ -133,6 +140,24 @@ def compare(config: CompareConfig, echo=print) -> dict:
         json.dump(summary, f, indent=1, default=float)
     _figure(out, results, rows[0], metric, config, key, controller)
     return summary
+
+
+def add_second_metric(rows: list[dict], baseline: dict, variants: list[list[dict]], key: str) -> list[dict]:
+    """Put SECOND_METRIC[key] on the table's rows (in place; none for the tracking envs): the baseline's mean and
+    t-interval over the evaluation seeds, each variant's mean and t-interval over its runs' means (`variants`: per
+    variant after the baseline, its runs' summaries in training-seed order). A run without a finite value (no
+    successful insertion) is left out of its variant's mean, and `second_runs` says how many counted."""
+    if key not in SECOND_METRIC:
+        return rows
+    name, unit = SECOND_METRIC[key]
+    rows[0].update(second_metric=name, second_unit=unit, second_mean=baseline[name], second_ci95=baseline.get(f"{name}_ci95", math.nan),
+                   second_runs=1)
+    for row, summaries in zip(rows[1:], variants):
+        values = [float(s[name]) for s in summaries if math.isfinite(float(s.get(name, math.nan)))]
+        mean, ci = grid.mean_ci(values) if values else (math.nan, math.nan)
+        row.update(second_metric=name, second_unit=unit, second_mean=mean, second_ci95=ci, second_runs=len(values),
+                   second_per_seed=[float(s.get(name, math.nan)) for s in summaries])
+    return rows
 
 
 def _figure(out, results, baseline_row, metric, config, key, controller) -> None:

@@ -3,6 +3,7 @@ the `train` and `evaluate --agent` commands end to end on every env, and bad inp
 
 from __future__ import annotations
 
+import math
 import csv
 import os
 
@@ -356,3 +357,20 @@ def test_agent_metrics_are_the_baseline_evaluations_own():
     theirs = peg.run_episode("impedance", "panda", "c0.5_noise_rigid", 101, 1.0)
     for key in ("success", "outcome", "max_force", "mean_contact_force", "max_penetration"):
         assert mine[key] == theirs.__dict__[key] or (mine[key] != mine[key] and theirs.__dict__[key] != theirs.__dict__[key]), key
+
+
+def test_compare_second_metric_is_the_mean_over_runs_of_each_runs_mean():
+    """PegInHole's insertion time beside the success rate: the baseline's own mean and interval, each variant's mean
+    over the runs that inserted at all, with a t-interval (t₀.₉₇₅(2) = 4.303 for 3 runs), written out."""
+    from agents.compare import add_second_metric
+
+    rows = [{"variant": "baseline"}, {"variant": "residual"}, {"variant": "scratch"}]
+    baseline = {"insert_time": 3.5, "insert_time_ci95": 0.1}
+    residual = [{"insert_time": t} for t in (3.0, 3.2, 3.4)]
+    scratch = [{"insert_time": math.nan}, {"insert_time": 4.0}, {}]
+    add_second_metric(rows, baseline, [residual, scratch], "peg")
+    assert rows[0]["second_mean"] == 3.5 and rows[0]["second_ci95"] == 0.1 and rows[0]["second_unit"] == "s"
+    assert rows[1]["second_mean"] == pytest.approx(3.2) and rows[1]["second_runs"] == 3
+    assert rows[1]["second_ci95"] == pytest.approx(4.302653 * 0.2 / math.sqrt(3), rel=1e-6)
+    assert rows[2]["second_mean"] == 4.0 and rows[2]["second_runs"] == 1 and math.isnan(rows[2]["second_ci95"])
+    assert add_second_metric([{"variant": "baseline"}], {}, [], "joint") == [{"variant": "baseline"}]
