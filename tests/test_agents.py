@@ -3,8 +3,8 @@ the `train` and `evaluate --agent` commands end to end on every env, and bad inp
 
 from __future__ import annotations
 
-import math
 import csv
+import math
 import os
 
 import numpy as np
