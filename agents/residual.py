@@ -12,7 +12,13 @@ starts from the baseline rather than from a random policy:
   a residual is full-scale noise on top of the baseline. `policy_warmup=True` takes the warm-up actions from the
   policy instead (zero + its small noise), so the buffer's first transitions are the baseline's neighbourhood;
 - optionally the critic is warmed up first: for the first `actor_warmup_steps` gradient steps the actor's learning
-  rate is 0 (the actor holds at zero while the critic learns; Johannink et al. 2019).
+  rate is 0 (the actor holds at zero while the critic learns; Johannink et al. 2019), and so is SAC's entropy
+  coefficient's: a held actor cannot change its entropy, so α's update only piles up (measured on PegInHole, seed 0:
+  α rose from 1.0 to 1.98 over 2 500 held steps, and the released actor's entropy term swamped the critic's; the
+  evaluations fell from 10/10 to 0/10 for 15k steps);
+- SAC's target entropy (SB3: −dim a) can be set to the starting policy's, `target_entropy="initial"`:
+  dim a · (log_std_init + ½ ln 2πe), the entropy of N(0, e^{2 log_std_init}) per dimension (the tanh barely bends
+  it at σ = e^−3), so α does not push the exploration beyond the residual's starting size.
 RL from scratch (`controller=None`) uses none of this: SB3's own initialisation and uniform warm-up.
 """
 
@@ -36,8 +42,10 @@ class _ResidualStart:
     def _update_learning_rate(self, optimizers):
         super()._update_learning_rate(optimizers)
         if self._n_updates < self.actor_warmup_steps:
-            for group in self.actor.optimizer.param_groups:
-                group["lr"] = 0.0
+            held = [self.actor.optimizer] + [o for o in [getattr(self, "ent_coef_optimizer", None)] if o is not None]
+            for optimizer in held:
+                for group in optimizer.param_groups:
+                    group["lr"] = 0.0
 
 
 class ResidualSAC(_ResidualStart, SAC):
@@ -57,8 +65,17 @@ def _zero(layer: th.nn.Linear) -> None:
     th.nn.init.zeros_(layer.bias)
 
 
-def residual_start(model, log_std_init: float, policy_warmup: bool = True, actor_warmup_steps: int = 0) -> None:
-    """Make an untrained model's policy the baseline (module docstring); in place, before learning."""
+def initial_entropy(dim: int, log_std_init: float) -> float:
+    """The differential entropy of N(0, diag(e^{2 log_std_init})) in `dim` dimensions: dim (log σ + ½ ln 2πe)."""
+    import math
+
+    return dim * (log_std_init + 0.5 * math.log(2 * math.pi * math.e))
+
+
+def residual_start(model, log_std_init: float, policy_warmup: bool = True, actor_warmup_steps: int = 0,
+                   target_entropy: str | float | None = None) -> None:
+    """Make an untrained model's policy the baseline (module docstring); in place, before learning. `target_entropy`
+    (SAC): None keeps SB3's, "initial" the starting policy's (initial_entropy), a number sets it."""
     with th.no_grad():
         if isinstance(model, SAC):
             _zero(model.actor.mu)
@@ -73,6 +90,14 @@ def residual_start(model, log_std_init: float, policy_warmup: bool = True, actor
             th.nn.init.constant_(model.policy.log_std, log_std_init)
         else:
             raise TypeError(f"no residual start for {type(model).__name__}; choose one of: {', '.join(ALGORITHMS)}")
+    if target_entropy is not None:
+        if not isinstance(model, SAC):
+            raise ValueError(f"target_entropy is SAC's; {type(model).__name__} has none (remove it from the config's residual block)")
+        if target_entropy == "initial":
+            target_entropy = initial_entropy(model.action_space.shape[0], log_std_init)
+        if isinstance(target_entropy, str) or isinstance(target_entropy, bool):
+            raise ValueError(f"target_entropy must be 'initial' or a number, got {target_entropy!r}")
+        model.target_entropy = float(target_entropy)
     if isinstance(model, _ResidualStart):
         model.policy_warmup = policy_warmup
         model.actor_warmup_steps = actor_warmup_steps

@@ -31,7 +31,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS_DIR = os.path.join("docs", "results")
 #: The pages that hold the tables' markers.
 PAGES = (os.path.join("docs", "joint_tracking.md"), os.path.join("docs", "cartesian_tracking.md"), os.path.join("docs", "peg_in_hole.md"),
-         os.path.join("docs", "visual_servo.md"), "README.md")
+         os.path.join("docs", "visual_servo.md"), os.path.join("docs", "agents.md"), "README.md")
 #: What --collect copies from a runs/ directory: the data the tables need, and the pages' plots.
 DATA = ("evaluate/results.json", "evaluate/cartesian/results.json", "evaluate/cartesian/episodes.csv", "evaluate/peg/results.json",
         "evaluate/peg/episodes.csv", "evaluate/visual/results.json", "evaluate/visual/episodes.csv")
@@ -410,6 +410,57 @@ def visual_tables(root: str, bench_runs) -> dict[str, str]:
             "visual-results": format_table(rows)}
 
 
+#: The unit of each metric a compare table shows.
+COMPARE_UNITS = {"rms_error": "rad", "rms_position_error": "m", "success_rate": "%", "steps_to_converge": "frames", "insert_time": "s"}
+
+
+def _pm(mean: float, ci: float) -> str:
+    return _fmt(mean) if not math.isfinite(ci) else f"{_fmt(mean)} ± {_fmt(ci, 2)}"
+
+
+def compare_table(summary: dict) -> str:
+    """A `robot-envs compare` table (its compare.json): per variant the metric, mean ± 95 % half-width (the
+    baseline's over the evaluation seeds, the agents' over training seeds), the second metric where the env has one,
+    the return and each training seed's value."""
+    rows = summary["rows"]
+    metric = rows[0]["metric"]
+    second = rows[0].get("second_metric")
+    head = ["variant", f"{metric} ({COMPARE_UNITS.get(metric, '–')}), mean ± 95 %", "interval over"]
+    if second:
+        head.append(f"{second} ({COMPARE_UNITS.get(second, '–')}), mean ± 95 %")
+    head += ["return (–)", "per training seed"]
+    lines = ["| " + " | ".join(head) + " |", "| :--- | " + " | ".join(["---:"] * (len(head) - 1)) + " |"]
+    for r in rows:
+        cells = [r["variant"], _pm(r["mean"], r["ci95"]), r["interval_over"]]
+        if second:
+            cells.append(_pm(r["second_mean"], r["second_ci95"]) + ("" if r.get("second_runs", 1) in (1, r["runs"]) else
+                                                                   f" ({r['second_runs']} of {r['runs']} runs)"))
+        cells += [_fmt(r["return"]), ", ".join(_fmt(v) for v in r.get("per_seed", [])) or "–"]
+        lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    return "\n".join(lines)
+
+
+def throughput_table(data: dict) -> str:
+    """scripts/train_throughput.py's table: SAC env steps/s per env at --n-envs 1 and 2."""
+    lines = ["| env | SAC env steps/s, --n-envs 1 | --n-envs 2 |", "| :--- | ---: | ---: |"]
+    for env in dict.fromkeys(r["env"] for r in data["rows"]):
+        fps = {r["n_envs"]: r["fps"] for r in data["rows"] if r["env"] == env}
+        lines.append(f"| {env} | {fps[1]:.0f} | {fps[2]:.0f} |")
+    return "\n".join(lines)
+
+
+def agent_tables(root: str) -> dict[str, str]:
+    """The residual agents' tables: compare_<name>/compare.json → compare-<name>; train_throughput/throughput.json."""
+    out = {}
+    for path in sorted(glob.glob(os.path.join(root, "compare_*", "compare.json"))):
+        name = os.path.basename(os.path.dirname(path))[len("compare_"):]
+        out[f"compare-{name}"] = compare_table(json.load(open(path)))
+    path = os.path.join(root, "train_throughput", "throughput.json")
+    if os.path.exists(path):
+        out["train-throughput"] = throughput_table(json.load(open(path)))
+    return out
+
+
 def tables(root: str) -> dict[str, str]:
     """Every table the data under `root` allows, by marker name."""
     def path(*parts):
@@ -447,6 +498,7 @@ def tables(root: str) -> dict[str, str]:
     out.update(visual_tables(root, visual_runs))
     if peg_runs:
         out["peg-bench"] = peg_bench_table(peg_runs)
+    out.update(agent_tables(root))
     return out
 
 

@@ -102,16 +102,37 @@ def test_residual_warm_up_is_the_policy_not_uniform(tmp_path, algo):
     assert actions.std() == pytest.approx(0.05, rel=0.15) and np.abs(actions).max() < 0.35
 
 
-def test_actor_warm_up_holds_the_actor_while_the_critic_learns(tmp_path):
-    """actor_warmup_steps: the actor's learning rate is 0 for that many gradient steps, so its output layer stays zero."""
+def test_actor_warm_up_holds_the_actor_and_the_entropy_coefficient_while_the_critic_learns(tmp_path):
+    """actor_warmup_steps: the actor's and SAC's α's learning rates are 0 for that many gradient steps, so the output
+    layer stays zero and α stays at its start (1.0); after them both move."""
     import torch as th
 
-    _, model = built("joint", "sac", tmp_path, residual={"learning_starts": 50, "actor_warmup_steps": 1000})
+    _, model = built("joint", "sac", tmp_path, residual={"learning_starts": 50, "actor_warmup_steps": 30})
     critic_before = [p.clone() for p in model.critic.parameters()]
-    model.learn(200)
-    assert model._n_updates > 0
-    assert th.count_nonzero(model.actor.mu.weight) == 0
+    model.learn(150)  # ~25 gradient steps (train_freq 4): all inside the warm-up
+    assert 0 < model._n_updates < 30
+    assert th.count_nonzero(model.actor.mu.weight) == 0 and float(model.log_ent_coef.detach()) == 0.0
     assert any(not th.equal(a, b) for a, b in zip(critic_before, model.critic.parameters()))
+    model.learn(100, reset_num_timesteps=False)
+    assert model._n_updates > 30
+    assert th.count_nonzero(model.actor.mu.weight) > 0 and float(model.log_ent_coef.detach()) != 0.0
+
+
+def test_target_entropy_initial_is_the_starting_policys_entropy(tmp_path):
+    """target_entropy "initial": dim · (log σ₀ + ½ ln 2πe) = 7 · (−3 + 1.4189) on JointTracking's 7 joints; it is the
+    measured entropy −E[log π] of the starting policy within a few %; a string other than "initial" raises."""
+    import math
+
+    import torch as th
+
+    _, model = built("joint", "sac", tmp_path, residual={"learning_starts": 50, "log_std_init": -3.0, "target_entropy": "initial"})
+    assert model.target_entropy == pytest.approx(7 * (-3.0 + 0.5 * math.log(2 * math.pi * math.e)), abs=1e-12)
+    obs = th.zeros((4000, *model.observation_space.shape))
+    _, log_prob = model.actor.action_log_prob(obs)
+    assert float(-log_prob.mean()) == pytest.approx(model.target_entropy, rel=0.03)
+    (tmp_path / "b").mkdir()
+    with pytest.raises(ValueError, match="target_entropy must be 'initial' or a number"):
+        built("joint", "sac", tmp_path / "b", residual={"learning_starts": 50, "target_entropy": "auto"})
 
 
 @pytest.fixture(scope="module")
