@@ -128,7 +128,8 @@ def test_target_entropy_initial_is_the_starting_policys_entropy(tmp_path):
     _, model = built("joint", "sac", tmp_path, residual={"learning_starts": 50, "log_std_init": -3.0, "target_entropy": "initial"})
     assert model.target_entropy == pytest.approx(7 * (-3.0 + 0.5 * math.log(2 * math.pi * math.e)), abs=1e-12)
     obs = th.zeros((4000, *model.observation_space.shape))
-    _, log_prob = model.actor.action_log_prob(obs)
+    with th.no_grad():
+        _, log_prob = model.actor.action_log_prob(obs)
     assert float(-log_prob.mean()) == pytest.approx(model.target_entropy, rel=0.03)
     (tmp_path / "b").mkdir()
     with pytest.raises(ValueError, match="target_entropy must be 'initial' or a number"):
