@@ -53,6 +53,8 @@ class CompareConfig:
     #: "local" (processes) or "ray", and the Ray cluster's address (None: Ray started locally)
     backend: str = "local"
     ray_address: str | None = None
+    #: which of VARIANTS to train (e.g. ("residual",) to re-run the residual alone after a change of its config)
+    variants: tuple[str, ...] = VARIANTS
 
 
 def _train_and_evaluate(config, eval_seeds) -> dict:
@@ -85,12 +87,16 @@ def compare(config: CompareConfig, echo=print) -> dict:
     if not isinstance(config.workers, int) or config.workers < 1:
         raise ValueError(f"workers must be an int >= 1, got {config.workers!r}")
     parallel.check_backend(config.backend, config.ray_address)
+    variants = tuple(config.variants)
+    if "residual" not in variants or any(v not in VARIANTS for v in variants) or len(set(variants)) != len(variants):
+        raise ValueError(f"variants must be distinct names among {', '.join(VARIANTS)}, residual among them (the baseline's env is "
+                         f"the residual's); got {variants!r}")
     out = config.out or os.path.join("runs", "compare", f"{key}_{controller}_{config.algo}")
     if config.backend == "ray":
         out = os.path.abspath(out)  # a Ray worker's working directory is not this one
     eval_seeds = tuple(config.eval_seeds or EVALUATION[key])
     jobs = {}
-    for variant in VARIANTS:
+    for variant in variants:
         for seed in range(config.seeds):
             train = TrainConfig(env=key, controller=controller if variant == "residual" else "none", algo=config.algo,
                                 timesteps=config.timesteps, seed=seed, n_envs=config.n_envs, config=config.config,
@@ -99,7 +105,7 @@ def compare(config: CompareConfig, echo=print) -> dict:
             jobs[(variant, seed)] = train
     run = resolve(jobs[("residual", 0)])
     where = f"{config.workers} worker(s)" if config.backend == "local" else f"Ray ({config.ray_address or f'local, {config.workers} CPU(s)'})"
-    echo(f"compare: {len(jobs)} runs ({', '.join(VARIANTS)} × {config.seeds} seeds, {config.timesteps} steps each) on "
+    echo(f"compare: {len(jobs)} runs ({', '.join(variants)} × {config.seeds} seeds, {config.timesteps} steps each) on "
          f"{where}; evaluation on {len(eval_seeds)} seeds")
     env = make_env(run["env_id"], run["env_kwargs"])
     try:
@@ -116,14 +122,14 @@ def compare(config: CompareConfig, echo=print) -> dict:
     metric = "success_rate" if key in SUCCESS_ENVS else MAIN_METRIC[key][0]
     rows = [{"variant": f"baseline ({controller})", "metric": metric, "mean": baseline[metric], "ci95": baseline.get(f"{metric}_ci95", math.nan),
              "interval_over": "evaluation seeds", "return": baseline["return"], "runs": 1}]
-    for variant in VARIANTS:
+    for variant in variants:
         values = [results[(variant, s)]["summary"][metric] for s in range(config.seeds)]
         returns = [results[(variant, s)]["summary"]["return"] for s in range(config.seeds)]
         mean, ci = grid.mean_ci(values)
         rows.append({"variant": f"{variant} ({config.algo}{' on ' + controller if variant == 'residual' else ''})", "metric": metric,
                      "mean": mean, "ci95": ci, "interval_over": "training seeds", "return": float(np.mean(returns)), "runs": config.seeds,
                      "per_seed": values})
-    add_second_metric(rows, baseline, [[results[(v, s)]["summary"] for s in range(config.seeds)] for v in VARIANTS], key)
+    add_second_metric(rows, baseline, [[results[(v, s)]["summary"] for s in range(config.seeds)] for v in variants], key)
     os.makedirs(out, exist_ok=True)
     for r in rows:
         second = f", {r['second_metric']} {r['second_mean']:.4g} ±{r['second_ci95']:.2g}" if "second_metric" in r else ""
@@ -138,7 +144,7 @@ def compare(config: CompareConfig, echo=print) -> dict:
                "rows": rows, "baseline": baseline, "runs": {f"{v}/s{s}": r for (v, s), r in results.items()}}
     with open(os.path.join(out, "compare.json"), "w") as f:
         json.dump(summary, f, indent=1, default=float)
-    _figure(out, results, rows[0], metric, config, key, controller)
+    _figure(out, results, rows[0], metric, config, key, controller, variants)
     return summary
 
 
@@ -160,7 +166,7 @@ def add_second_metric(rows: list[dict], baseline: dict, variants: list[list[dict
     return rows
 
 
-def _figure(out, results, baseline_row, metric, config, key, controller) -> None:
+def _figure(out, results, baseline_row, metric, config, key, controller, variants=VARIANTS) -> None:
     import matplotlib
 
     from agents.evaluation import SUCCESS_ENVS
@@ -171,7 +177,7 @@ def _figure(out, results, baseline_row, metric, config, key, controller) -> None
     from robot_envs import plot_style
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    for variant in VARIANTS:
+    for variant in variants:
         curves = [_curves(results[(variant, s)]["run"], metric) for s in range(config.seeds)]
         n = min(len(t) for t, _ in curves)
         t, y = curves[0][0][:n], np.array([c[1][:n] for c in curves])

@@ -177,7 +177,8 @@ def _compare(args) -> int:
     env_kwargs = json.loads(args.env_kwargs) if args.env_kwargs else None
     compare(CompareConfig(env=args.env, controller=args.controller, algo=args.algo, timesteps=args.timesteps, seeds=args.seeds,
                           n_envs=args.n_envs, config=args.config, env_kwargs=env_kwargs, out=args.out, workers=args.workers,
-                          eval_seeds=args.eval_seeds, backend=args.backend, ray_address=args.ray_address))
+                          eval_seeds=args.eval_seeds, backend=args.backend, ray_address=args.ray_address,
+                          variants=tuple(args.variants)))
     return 0
 
 
@@ -396,6 +397,8 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("--config", help="a YAML file merged over agents/configs/<algo>.yaml (as train --config)")
     co.add_argument("--env-kwargs", help="env kwargs as a JSON object (as train --env-kwargs)")
     co.add_argument("--eval-seeds", type=_csv(int), help="comma-separated (default: the env's evaluation seeds)")
+    co.add_argument("--variants", type=_csv(str), default=("residual", "scratch"),
+                    help="what to train: residual,scratch (default) or residual (e.g. after a change of the residual's config)")
     co.add_argument("--workers", type=int, default=1, help="runs at a time, in local processes (default: 1; with --backend ray "
                     "and no --ray-address, the CPUs of the local Ray instance)")
     _backend_options(co, "the training runs (seeds × variants)")

@@ -396,3 +396,22 @@ def test_compare_second_metric_is_the_mean_over_runs_of_each_runs_mean():
     assert rows[1]["second_ci95"] == pytest.approx(4.302653 * 0.2 / math.sqrt(3), rel=1e-6)
     assert rows[2]["second_mean"] == 4.0 and rows[2]["second_runs"] == 1 and math.isnan(rows[2]["second_ci95"])
     assert add_second_metric([{"variant": "baseline"}], {}, [], "joint") == [{"variant": "baseline"}]
+
+
+def test_compare_variants_residual_alone_and_bad_variants(tmp_path):
+    """--variants residual trains the residual runs only (no scratch directory, no scratch row); a set without the
+    residual, or an unknown name, raises naming the valid ones."""
+    import json
+
+    from agents.compare import CompareConfig, compare
+    from robot_envs.cli import main
+
+    out = tmp_path / "cmp"
+    main(["compare", "--env", "joint", "--timesteps", "200", "--seeds", "1", "--eval-seeds", "100", "--variants", "residual",
+          "--config", tiny_config(tmp_path / "c.yaml", "joint"), "--out", str(out)])
+    rows = json.load(open(out / "compare.json"))["rows"]
+    assert [r["variant"].split()[0] for r in rows] == ["baseline", "residual"]
+    assert (out / "residual" / "s0" / "model.zip").is_file() and not (out / "scratch").exists()
+    for bad in (("scratch",), ("residual", "resid"), ()):
+        with pytest.raises(ValueError, match="variants must be distinct names among residual, scratch"):
+            compare(CompareConfig(env="joint", variants=bad, out=str(tmp_path / "x")))
