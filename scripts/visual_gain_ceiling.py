@@ -1,8 +1,9 @@
 """How much faster can `ibvs_mean` converge in the residual bar's case than at its tuned gain? The same law at
-larger constant gains λ (the per-frame cap λ·dt ≤ 0.4 lifted by passing the gain), every other setting the env's:
-eye_in_hand, medium, 10 % focal and 2° hand–eye error, image features, the twist bounded at 0.25 m/s and 1 rad/s.
+larger constant gains λ (the default's per-frame cap λ·dt ≤ 0.4 lifted by passing the gain; the law needs
+λ·dt < 1, so λ < 25 s⁻¹ at 25 Hz), every other setting the env's: eye_in_hand, medium, 10 % focal and 2° hand–eye
+error, image features, the twist bounded at 0.25 m/s and 1 rad/s.
 
-    python scripts/visual_gain_ceiling.py [--seeds 100-199] [--gains 10,15,20,25]
+    python scripts/visual_gain_ceiling.py [--seeds 100-199] [--gains 10,15,20,24]
 
 Prints per gain the success rate and the mean frames to converge (a failure counted at the episode's length),
 and the paired difference to λ = the first gain; writes runs/visual_gain_ceiling/results.json. It bounds what a
@@ -52,7 +53,7 @@ def main(argv=None) -> int:
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", default="100-199")
-    parser.add_argument("--gains", default="10,15,20,25")
+    parser.add_argument("--gains", default="10,15,20,24")
     parser.add_argument("--features", default="image", choices=("image", "exact"))
     parser.add_argument("--out", default="runs/visual_gain_ceiling")
     args = parser.parse_args(argv)
