@@ -396,7 +396,7 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("--n-envs", type=int, default=1, help="envs per run (default: 1)")
     co.add_argument("--config", help="a YAML file merged over agents/configs/<algo>.yaml (as train --config)")
     co.add_argument("--env-kwargs", help="env kwargs as a JSON object (as train --env-kwargs)")
-    co.add_argument("--eval-seeds", type=_csv(int), help="comma-separated (default: the env's evaluation seeds)")
+    co.add_argument("--eval-seeds", type=_seeds, help="comma-separated ints or first-last ranges (default: the env's evaluation seeds)")
     co.add_argument("--variants", type=_csv(str), default=("residual", "scratch"),
                     help="what to train: residual,scratch (default) or residual (e.g. after a change of the residual's config)")
     co.add_argument("--workers", type=int, default=1, help="runs at a time, in local processes (default: 1; with --backend ray "

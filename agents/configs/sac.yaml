@@ -64,13 +64,17 @@ peg:
 # vector) training uses MultiInputPolicy (NatureCNN on the image) and VecNormalize on "state" only, and the `image`
 # block's values replace these: the CNN's output cut to 64 features, a 10k replay buffer (2 × 49 kB images per
 # transition: ~1 GB) and batches of 64 (the CNN's gradient step costs far more than the MLP's on this CPU).
+# Version 5: residual_gate 10 px (the residual scaled by min(1, ê/10 px): it vanishes at the goal, so it cannot hold
+# the camera off it; with version 4 a residual did, 0/10 from 35k steps) and target_entropy "initial", α held in the
+# warm-up (PegInHole's version 5). Seed 0, 40k steps, exact features, with --env-kwargs success_bonus 100 and
+# residual_scale 0.5: 100/100 converged on seeds 100–199, but in 16.1 frames against ibvs_mean's 14.8 (docs/agents.md).
 visual:
-  env_kwargs: {}
+  env_kwargs: {residual_gate: 10.0}
   policy_kwargs: {net_arch: [64, 64]}
   algo_kwargs: {learning_rate: 3.0e-4, buffer_size: 100000, batch_size: 256, gamma: 0.98, tau: 0.005, train_freq: 4,
                 gradient_steps: 1}
   normalize: {norm_obs: true, norm_reward: true, gamma: 0.98}
-  residual: {learning_starts: 100, log_std_init: -3.0, policy_warmup: true, actor_warmup_steps: 2500}
+  residual: {learning_starts: 100, log_std_init: -3.0, policy_warmup: true, actor_warmup_steps: 2500, target_entropy: initial}
   scratch: {learning_starts: 1000}
   eval: {freq: 5000, episodes: 10}
   checkpoint_freq: 10000
