@@ -18,7 +18,10 @@ starts from the baseline rather than from a random policy:
   evaluations fell from 10/10 to 0/10 for 15k steps);
 - SAC's target entropy (SB3: −dim a) can be set to the starting policy's, `target_entropy="initial"`:
   dim a · (log_std_init + ½ ln 2πe), the entropy of N(0, e^{2 log_std_init}) per dimension (the tanh barely bends
-  it at σ = e^−3), so α does not push the exploration beyond the residual's starting size.
+  it at σ = e^−3), so α does not push the exploration beyond the residual's starting size;
+- optionally the actor learns slower than the critic after the warm-up (`actor_lr_scale`, SAC and TD3): the critic's
+  action gradient is only known near the actions it has seen, and an actor at the critic's rate left that
+  neighbourhood within a few thousand steps on PegInHole (every seed fell to 0/10 insertions at 15k steps).
 RL from scratch (`controller=None`) uses none of this: SB3's own initialisation and uniform warm-up.
 """
 
@@ -33,6 +36,7 @@ class _ResidualStart:
 
     policy_warmup: bool = False
     actor_warmup_steps: int = 0
+    actor_lr_scale: float = 1.0
 
     def _sample_action(self, learning_starts, action_noise=None, n_envs=1):
         # learning_starts = 0: SB3 then draws from the policy (plus action_noise), not uniformly; gradient steps
@@ -46,6 +50,9 @@ class _ResidualStart:
             for optimizer in held:
                 for group in optimizer.param_groups:
                     group["lr"] = 0.0
+        elif self.actor_lr_scale != 1.0:
+            for group in self.actor.optimizer.param_groups:
+                group["lr"] *= self.actor_lr_scale
 
 
 class ResidualSAC(_ResidualStart, SAC):
@@ -73,7 +80,7 @@ def initial_entropy(dim: int, log_std_init: float) -> float:
 
 
 def residual_start(model, log_std_init: float, policy_warmup: bool = True, actor_warmup_steps: int = 0,
-                   target_entropy: str | float | None = None) -> None:
+                   target_entropy: str | float | None = None, actor_lr_scale: float = 1.0) -> None:
     """Make an untrained model's policy the baseline (module docstring); in place, before learning. `target_entropy`
     (SAC): None keeps SB3's, "initial" the starting policy's (initial_entropy), a number sets it."""
     with th.no_grad():
@@ -98,6 +105,11 @@ def residual_start(model, log_std_init: float, policy_warmup: bool = True, actor
         if isinstance(target_entropy, str) or isinstance(target_entropy, bool):
             raise ValueError(f"target_entropy must be 'initial' or a number, got {target_entropy!r}")
         model.target_entropy = float(target_entropy)
+    if not (isinstance(actor_lr_scale, (int, float)) and not isinstance(actor_lr_scale, bool) and 0 < actor_lr_scale <= 1):
+        raise ValueError(f"actor_lr_scale must be a number in (0, 1], got {actor_lr_scale!r}")
+    if actor_lr_scale != 1.0 and not isinstance(model, _ResidualStart):
+        raise ValueError(f"actor_lr_scale is SAC's and TD3's; {type(model).__name__} has none (remove it from the config's residual block)")
     if isinstance(model, _ResidualStart):
+        model.actor_lr_scale = float(actor_lr_scale)
         model.policy_warmup = policy_warmup
         model.actor_warmup_steps = actor_warmup_steps

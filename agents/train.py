@@ -27,8 +27,8 @@ from agents.residual import ALGORITHMS, residual_start
 
 REPLAY_BUFFER = "replay_buffer.pkl"
 #: What the residual/scratch blocks of a config entry may set, per algorithm.
-MODE_KEYS = {"sac": {"learning_starts", "log_std_init", "policy_warmup", "actor_warmup_steps", "target_entropy"},
-             "td3": {"learning_starts", "action_noise_std", "policy_warmup", "actor_warmup_steps"},
+MODE_KEYS = {"sac": {"learning_starts", "log_std_init", "policy_warmup", "actor_warmup_steps", "target_entropy", "actor_lr_scale"},
+             "td3": {"learning_starts", "action_noise_std", "policy_warmup", "actor_warmup_steps", "actor_lr_scale"},
              "ppo": {"log_std_init"}}
 
 
@@ -108,7 +108,8 @@ def _build(run: dict, venv):
     model = ALGORITHMS[algo](policy, venv, seed=run["seed"], policy_kwargs=policy_kwargs, device="cpu", verbose=0, **kwargs)
     if run["residual"]:
         residual_start(model, log_std_init=mode.get("log_std_init", -3.0), policy_warmup=mode.get("policy_warmup", True),
-                       actor_warmup_steps=mode.get("actor_warmup_steps", 0), target_entropy=mode.get("target_entropy"))
+                       actor_warmup_steps=mode.get("actor_warmup_steps", 0), target_entropy=mode.get("target_entropy"),
+                       actor_lr_scale=mode.get("actor_lr_scale", 1.0))
     return model
 
 

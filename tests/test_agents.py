@@ -415,3 +415,17 @@ def test_compare_variants_residual_alone_and_bad_variants(tmp_path):
     for bad in (("scratch",), ("residual", "resid"), ()):
         with pytest.raises(ValueError, match="variants must be distinct names among residual, scratch"):
             compare(CompareConfig(env="joint", variants=bad, out=str(tmp_path / "x")))
+
+
+def test_actor_lr_scale_slows_the_actor_after_the_warm_up(tmp_path):
+    """actor_lr_scale 0.1: after the warm-up the actor's optimizer runs at 0.1 × the learning rate, the critic's at
+    1 ×; a scale outside (0, 1] raises."""
+    _, model = built("joint", "sac", tmp_path, residual={"learning_starts": 50, "actor_warmup_steps": 5, "actor_lr_scale": 0.1},
+                     algo_kwargs={"batch_size": 32, "buffer_size": 5000, "learning_rate": 1e-3})
+    model.learn(150)
+    assert model._n_updates > 5
+    assert model.actor.optimizer.param_groups[0]["lr"] == pytest.approx(1e-4, rel=1e-12)
+    assert model.critic.optimizer.param_groups[0]["lr"] == pytest.approx(1e-3, rel=1e-12)
+    (tmp_path / "b").mkdir()
+    with pytest.raises(ValueError, match=r"actor_lr_scale must be a number in \(0, 1\]"):
+        built("joint", "sac", tmp_path / "b", residual={"learning_starts": 50, "actor_lr_scale": 0.0})
