@@ -457,7 +457,7 @@ def agent_tables(root: str) -> dict[str, str]:
         out[f"compare-{name}"] = compare_table(json.load(open(path)))
     path = os.path.join(root, "train_throughput", "throughput.json")
     if os.path.exists(path):
-        out["train-throughput"] = throughput_table(json.load(open(path)))
+        out["train-throughput"] = out["train-throughput-readme"] = throughput_table(json.load(open(path)))
     return out
 
 

@@ -7,7 +7,7 @@
 # agents.residual), scratch (used with --controller none), eval (freq: env steps between evaluations; episodes: how
 # many of the env's evaluation seeds), checkpoint_freq (env steps), image (optional: values that replace these when the
 # env kwargs set obs_image: true).
-version: 6
+version: 7
 
 # LEARNING.md's best probe (computed_torque under a 2 kg payload: 2.4× lower RMS error at 100k steps):
 # residual_scale 0.2 (a 2 kg payload needs ~10 N·m at the shoulder: 0.2 × 87 N·m = 17 N·m), gamma 0.9,
@@ -43,9 +43,13 @@ cartesian:
 # warm-up (agents.residual). With version 4 (5 seeds) α rose 1.0 → ~1.9 over the held steps and every seed's
 # evaluations fell after the release (seeds 0 and 1: 10/10 → 0/10 at 15k–25k steps; 9/10 and 10/10 again by 50k;
 # seed 0 on seeds 100–199: 92/100, the baseline 100/100). Version 5 alone did not stop the fall (seeds 0, 1: 0/10 at
-# 15k). Version 6: actor_lr_scale 0.1, the actor at a tenth of the critic's learning rate after the warm-up.
+# 15k). Version 6: actor_lr_scale 0.1, the actor at a tenth of the critic's learning rate after the warm-up: seeds 0
+# and 1 still 0/10 at 15k and 20k (Adam moves each weight by ~lr per step whatever the gradient's size, so the
+# output layer saturates tanh within ~1 000 steps when the critic's action gradient keeps its sign). Version 7:
+# residual_scale 0.3 (±0.9 mm lateral, ±1.5 mm axial, ±0.9°: of the hole estimate's σ of 1 mm, where the range at 1,
+# ±3 mm, is 6 clearances and a saturated residual jams the peg).
 peg:
-  env_kwargs: {}
+  env_kwargs: {residual_scale: 0.3}
   policy_kwargs: {net_arch: [64, 64]}
   algo_kwargs: {learning_rate: 3.0e-4, buffer_size: 100000, batch_size: 256, gamma: 0.98, tau: 0.005, train_freq: 4,
                 gradient_steps: 1}
