@@ -67,8 +67,10 @@ def generated_pages(root: str = ROOT) -> dict[str, str]:
     for page, entry_point in PAGES.items():
         path = os.path.join(root, page)
         pages[page] = replace_region(open(path).read(), BEGIN, END, docstring_markdown(entry_point), page)
-    # The README holds a table too (PegInHole's bars).
-    pages["README.md"] = open(os.path.join(root, "README.md")).read()
+    # Pages with tables but no env docstring: the README (PegInHole's and VisualServo's bars, training throughput) and
+    # the residual agents' page.
+    for page in ("README.md", os.path.join("docs", "agents.md")):
+        pages[page] = open(os.path.join(root, page)).read()
     results = os.path.join(root, readme_tables.RESULTS_DIR)
     if os.path.isdir(results):
         pages = readme_tables.fill_tables(pages, readme_tables.tables(results))

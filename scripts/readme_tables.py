@@ -429,7 +429,7 @@ def compare_table(summary: dict) -> str:
     if second:
         head.append(f"{second} ({COMPARE_UNITS.get(second, '–')}), mean ± 95 %")
     head += ["return (–)", "per training seed"]
-    lines = ["| " + " | ".join(head) + " |", "| :--- | " + " | ".join(["---:"] * (len(head) - 1)) + " |"]
+    lines = ["| " + " | ".join(head) + " |", "| :--- | ---: | :--- | " + " | ".join(["---:"] * (len(head) - 3)) + " |"]
     for r in rows:
         cells = [r["variant"], _pm(r["mean"], r["ci95"]), r["interval_over"]]
         if second:
