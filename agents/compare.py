@@ -204,7 +204,8 @@ def _figure(out, results, baseline_row, metric, config, key, controller, variant
         ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(f"{key}: {config.algo}, residual on {controller} vs scratch; evaluation during training", fontsize=9)
+    versus = " vs scratch" if "scratch" in variants else ""
+    ax.set_title(f"{key}: {config.algo}, residual on {controller}{versus}; evaluation during training", fontsize=9)
     fig.tight_layout()
     fig.savefig(os.path.join(out, "learning_curves.png"), dpi=120)
     plt.close(fig)

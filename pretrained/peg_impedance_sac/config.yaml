@@ -1,6 +1,7 @@
 env: peg
 env_id: robot_envs/PegInHole-v0
 env_kwargs:
+  residual_scale: 0.3
   controller: impedance
 controller: impedance
 residual: true
@@ -23,12 +24,11 @@ eval_seeds:
 - 109
 config_source:
 - agents/configs/sac.yaml
-- /work/wt/agents-core/runs/peg_warmup.yaml
 config_version:
-- 1
-- peg-warmup-1
+- 7
 hyperparams:
-  env_kwargs: {}
+  env_kwargs:
+    residual_scale: 0.3
   policy_kwargs:
     net_arch:
     - 64
@@ -50,6 +50,8 @@ hyperparams:
     log_std_init: -3.0
     policy_warmup: true
     actor_warmup_steps: 2500
+    target_entropy: initial
+    actor_lr_scale: 0.1
   scratch:
     learning_starts: 1000
   eval:
@@ -65,5 +67,5 @@ versions:
   pybullet: 3.2.7
   pin: 4.1.0
   robot_envs: 0.1.0
-  git_commit: fad21e2f29ec3d929b2a5ccadd5d35c7204b834e
+  git_commit: cc78e33fdb2e33454624be8e0e17f80bbbc4fd88
   git_dirty: false
