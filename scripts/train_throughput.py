@@ -18,6 +18,7 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.join(ROOT, "scripts"))
 
 
 def steps_per_second(run_dir: str) -> float:
@@ -48,10 +49,9 @@ def main(argv=None) -> int:
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "throughput.json"), "w") as f:
         json.dump({"machine": platform.processor() or platform.machine(), "cpus": os.cpu_count(), "rows": rows}, f, indent=1)
-    print("| env | SAC env steps/s, --n-envs 1 | --n-envs 2 |\n| :--- | ---: | ---: |")
-    for env in dict.fromkeys(r["env"] for r in rows):
-        fps = {r["n_envs"]: r["fps"] for r in rows if r["env"] == env}
-        print(f"| {env} | {fps[1]:.0f} | {fps[2]:.0f} |")
+    from readme_tables import throughput_table
+
+    print(throughput_table({"rows": rows}))
     return 0
 
 
