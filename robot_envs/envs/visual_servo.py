@@ -49,6 +49,13 @@ def _twist_exp(twist: np.ndarray) -> np.ndarray:
     return pin.exp6(np.asarray(twist, float)).homogeneous
 
 
+def _rms_pixel_error(pixels: np.ndarray, desired: np.ndarray, seen: np.ndarray) -> float:
+    """√(mean over the seen points of ‖p − p*‖²) (px); inf when no point is seen."""
+    if not seen.any():
+        return float("inf")
+    return float(np.sqrt(np.mean(np.sum((pixels[seen] - desired[seen]) ** 2, axis=1))))
+
+
 def _saturate(command: np.ndarray, v_max: float, w_max: float) -> np.ndarray:
     """The twist scaled uniformly (its direction kept) so that ‖v‖ ≤ v_max and ‖ω‖ ≤ w_max."""
     scale = max(np.linalg.norm(command[:3]) / v_max, np.linalg.norm(command[3:]) / w_max, 1.0)
@@ -550,11 +557,9 @@ class VisualServoEnv(gym.Env):
     def _gate(self) -> float:
         """min(1, ê/g) of `residual_gate` g, ê the RMS pixel error of the points the camera sees now (1 with no gate
         or no point seen)."""
-        seen = self._visible
-        if not self.residual_gate or not seen.any():
+        if not self.residual_gate or not self._visible.any():
             return 1.0
-        error = self._pixels[seen] - self._desired_pixels[seen]
-        return min(1.0, float(np.sqrt(np.mean(np.sum(error**2, axis=1)))) / self.residual_gate)
+        return min(1.0, _rms_pixel_error(self._pixels, self._desired_pixels, self._visible) / self.residual_gate)
 
     def _move_arm(self, command: np.ndarray, space: str) -> bool:
         """One camera frame of the arm under the command: the joint reference from the twist (servo: J_c⁺ at every
@@ -613,8 +618,7 @@ class VisualServoEnv(gym.Env):
     def _info(self) -> dict:
         visible = self._visible
         n_visible = int(visible.sum())
-        error = self._true_pixels - self._desired_pixels
-        rms = float(np.sqrt(np.mean(np.sum(error[visible] ** 2, axis=1)))) if n_visible else float("inf")
+        rms = _rms_pixel_error(self._true_pixels, self._desired_pixels, visible)
         T_err = inverse_pose(self._desired) @ self._T_tc
         pose_error = np.array([np.linalg.norm(T_err[:3, 3]), np.linalg.norm(pin.log3(T_err[:3, :3]))])
         info = {"feature_error_px": rms, "n_visible": n_visible, "features_lost": self.n_points - n_visible,
