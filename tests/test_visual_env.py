@@ -38,6 +38,7 @@ def _env(**kwargs) -> VisualServoEnv:
     ({"controller_kwargs": {"gain": 1.0}}, "controller_kwargs given without a controller"),
     ({"residual_gate": -1.0}, "residual_gate must be >= 0"),
     ({"success_bonus": -1.0}, "success_bonus must be >= 0"),
+    ({"step_cost": -0.5}, "step_cost must be >= 0"),
 ])
 def test_bad_arguments_name_the_problem(kwargs, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
@@ -148,14 +149,14 @@ def test_residual_is_scaled_by_residual_scale_and_the_error_gate(gate):
     env.close()
 
 
-def test_success_bonus_is_paid_on_the_step_that_succeeds():
-    """r = −e_rms/error_scale − action_weight‖a‖²/6 + success_bonus · is_success, at every step of a converging
-    episode (free camera, exact features, ibvs_mean, zero residual)."""
-    env = _env(mount="free", controller="ibvs_mean", success_bonus=37.0, error_scale=4.0)
+def test_success_bonus_and_step_cost_are_paid_as_written():
+    """r = −e_rms/error_scale − action_weight‖a‖²/6 − step_cost + success_bonus · is_success, at every step of a
+    converging episode (free camera, exact features, ibvs_mean, zero residual)."""
+    env = _env(mount="free", controller="ibvs_mean", success_bonus=37.0, step_cost=0.7, error_scale=4.0)
     env.reset(seed=VISUAL_TUNING_SEEDS[3])
     for _ in range(100):
         _, reward, terminated, truncated, info = env.step(np.zeros(6))
-        assert reward == pytest.approx(-info["feature_error_px"] / 4.0 + 37.0 * info["is_success"], abs=1e-12)
+        assert reward == pytest.approx(-info["feature_error_px"] / 4.0 - 0.7 + 37.0 * info["is_success"], abs=1e-12)
         if terminated or truncated:
             break
     assert info["is_success"]

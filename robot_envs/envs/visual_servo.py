@@ -131,8 +131,8 @@ class VisualServoEnv(gym.Env):
 
     ## Rewards
     r = −e_rms/`error_scale` − `lost_weight` · (points missing)/n − `action_weight` · ‖a‖²/6, e_rms the RMS pixel
-    error of the visible points (true projections against the desired pixels), + `success_bonus` on the step that
-    succeeds; −`lost_penalty` when every point is lost; −`unstable_penalty` on an unstable step.
+    error of the visible points (true projections against the desired pixels), − `step_cost` (a price on time),
+    + `success_bonus` on the step that succeeds; −`lost_penalty` when every point is lost; −`unstable_penalty` on an unstable step.
 
     ## Starting State
     The desired pose (default above; `options={"desired_camera_pose": [t; θu]}`) and a start drawn about it per seed
@@ -187,6 +187,7 @@ class VisualServoEnv(gym.Env):
     | `lost_weight`, `lost_penalty` | `1.0`, `100.0` | reward: per missing fraction; when all are lost |
     | `action_weight` | `1e-3` | reward: weight of ‖a‖²/6 |
     | `success_bonus` | `0.0` | reward on the step that succeeds |
+    | `step_cost` | `0.0` | reward: the cost of every step (a price on the frames to converge) |
     | `unstable_penalty` | `100.0` | the reward of an unstable step is −`unstable_penalty` |
     | `render_mode` | `None` | `None`, `"rgb_array"` (480×360: the scene with the camera's image inset ×1.5, the desired features as black crosses), `"human"` |
 
@@ -229,6 +230,7 @@ class VisualServoEnv(gym.Env):
         lost_penalty: float = 100.0,
         action_weight: float = 1e-3,
         success_bonus: float = 0.0,
+        step_cost: float = 0.0,
         unstable_penalty: float = 100.0,
         render_mode: str | None = None,
     ):
@@ -245,7 +247,7 @@ class VisualServoEnv(gym.Env):
             if not value > 0:
                 raise ValueError(f"{name} must be > 0, got {value}")
         for name, value in (("residual_scale", residual_scale), ("residual_gate", residual_gate),
-                            ("success_bonus", success_bonus), ("null_space_gain", null_space_gain),
+                            ("success_bonus", success_bonus), ("step_cost", step_cost), ("null_space_gain", null_space_gain),
                             ("extrinsic_rotation_error", extrinsic_rotation_error),
                             ("extrinsic_translation_error", extrinsic_translation_error), ("lost_weight", lost_weight),
                             ("lost_penalty", lost_penalty), ("action_weight", action_weight),
@@ -276,7 +278,7 @@ class VisualServoEnv(gym.Env):
         self.obs_image = bool(obs_image)
         self.v_max, self.w_max = float(max_linear_speed), float(max_angular_speed)
         self.residual_scale, self.k0 = float(residual_scale), float(null_space_gain)
-        self.residual_gate, self.success_bonus = float(residual_gate), float(success_bonus)
+        self.residual_gate, self.success_bonus, self.step_cost = float(residual_gate), float(success_bonus), float(step_cost)
         self.physics_dt, self.frame_skip = float(physics_dt), int(round(frame_skip))
         self.control_dt = self.frame_skip * self.physics_dt
         self.episode_steps = int(round(episode_seconds * camera_fps))
@@ -547,7 +549,7 @@ class VisualServoEnv(gym.Env):
             reward = -self.lost_penalty
         else:
             reward = (-rms / self.error_scale - self.lost_weight * n_lost / self.n_points - self.action_weight * float(action @ action) / 6
-                      + self.success_bonus * info["is_success"])
+                      - self.step_cost + self.success_bonus * info["is_success"])
         truncated = self._step_count >= self.episode_steps
         self._done = terminated or truncated
         if self.render_mode == "human":
