@@ -8,6 +8,11 @@ error, image features, the twist bounded at 0.25 m/s and 1 rad/s.
 Prints per gain the success rate and the mean frames to converge (a failure counted at the episode's length),
 and the paired difference to λ = the first gain; writes runs/visual_gain_ceiling/results.json. It bounds what a
 residual on the twist can gain by speed alone: the twist is at its bound for most of an episode.
+
+It also prints the speed bounds' minimum time, the frames no controller can beat: the camera must cover the
+distance d and the rotation angle θ between its start and the pose it succeeds at (nearly: another law may
+succeed at a pose a little further off), at ‖v‖ ≤ 0.25 m/s and ‖ω‖ ≤ 1 rad/s, so it needs at least ⌈max(Δd/v_max, Δθ/ω_max)/dt⌉ frames, Δd, Δθ the pose error's fall from the
+start to where the first gain's run succeeded (a bound that ignores the arm's lag, so no law reaches it).
 """
 
 from __future__ import annotations
@@ -25,7 +30,8 @@ sys.path.insert(0, ROOT)
 CASE = {"mount": "eye_in_hand", "difficulty": "medium", "focal_error": 0.1, "extrinsic_rotation_error": 2.0}
 
 
-def frames_to_converge(gain: float, seeds, features: str) -> list[tuple[bool, int]]:
+def frames_to_converge(gain: float, seeds, features: str) -> list[tuple[bool, int, int]]:
+    """Per seed: (converged, frames, the speed bounds' minimum frames from this run's start and end pose errors)."""
     import gymnasium
 
     import robot_envs  # noqa: F401
@@ -35,14 +41,17 @@ def frames_to_converge(gain: float, seeds, features: str) -> list[tuple[bool, in
     out = []
     try:
         for seed in seeds:
-            env.reset(seed=seed)
+            _, start = env.reset(seed=seed)
             n = 0
             while True:
                 _, _, terminated, truncated, info = env.step(np.zeros(6, np.float32))
                 n += 1
                 if terminated or truncated:
                     break
-            out.append((bool(info["is_success"]), n if info["is_success"] else env.unwrapped.episode_steps))
+            base = env.unwrapped
+            fall = np.asarray(start["camera_pose_error"]) - np.asarray(info["camera_pose_error"])
+            minimum = int(np.ceil(max(fall[0] / base.v_max, fall[1] / base.w_max) / base.control_dt - 1e-9))
+            out.append((bool(info["is_success"]), n if info["is_success"] else base.episode_steps, minimum))
     finally:
         env.close()
     return out
@@ -63,17 +72,25 @@ def main(argv=None) -> int:
     results, first = [], None
     for gain in gains:
         runs = frames_to_converge(gain, seeds, args.features)
-        frames = np.array([n for _, n in runs], float)
-        first = frames if first is None else first
+        frames = np.array([n for _, n, _ in runs], float)
+        if first is None:
+            first = frames
+            minimum = np.array([m for _, _, m in runs], float)
+            bound, bound_ci = grid.mean_ci(minimum)
+            gap, gap_ci = grid.mean_ci(frames - minimum)
+            lower_bound = {"frames": bound, "frames_ci95": bound_ci, "gap": gap, "gap_ci95": gap_ci}
+            print(f"the speed bounds' minimum: {bound:.2f} ± {bound_ci:.2f} frames; λ = {gain:g} s⁻¹ takes "
+                  f"{gap:.2f} ± {gap_ci:.2f} more (paired)", flush=True)
         mean, ci = grid.mean_ci(frames)
         diff, diff_ci = grid.mean_ci(frames - first)
-        results.append({"gain": gain, "successes": sum(s for s, _ in runs), "episodes": len(runs), "frames": mean, "frames_ci95": ci,
+        results.append({"gain": gain, "successes": sum(s for s, _, _ in runs), "episodes": len(runs), "frames": mean, "frames_ci95": ci,
                         "paired_difference": diff, "paired_difference_ci95": diff_ci})
         print(f"λ = {gain:g} s⁻¹: {results[-1]['successes']}/{len(runs)} converged, {mean:.2f} ± {ci:.2f} frames; "
               f"paired against λ = {gains[0]:g}: {diff:+.2f} ± {diff_ci:.2f}", flush=True)
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "results.json"), "w") as f:
-        json.dump({"case": CASE, "features": args.features, "seeds": seeds, "results": results}, f, indent=1)
+        json.dump({"case": CASE, "features": args.features, "seeds": seeds, "results": results,
+                   "speed_bound_minimum": lower_bound}, f, indent=1)
     return 0
 
 

@@ -39,6 +39,7 @@ def _env(**kwargs) -> VisualServoEnv:
     ({"residual_gate": -1.0}, "residual_gate must be >= 0"),
     ({"success_bonus": -1.0}, "success_bonus must be >= 0"),
     ({"step_cost": -0.5}, "step_cost must be >= 0"),
+    ({"residual_mode": "multiplicative"}, "unknown residual_mode 'multiplicative'; choose one of: absolute, relative"),
 ])
 def test_bad_arguments_name_the_problem(kwargs, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
@@ -146,6 +147,52 @@ def test_residual_is_scaled_by_residual_scale_and_the_error_gate(gate):
             break
     if gate:
         assert max(gates) == 1.0 and min(gates) < 0.5  # both sides of the gate were exercised
+    env.close()
+
+
+@pytest.mark.parametrize("gate", [0.0, 8.0])
+def test_relative_residual_rescales_each_component_of_the_baseline_twist(gate):
+    """residual_mode="relative": the twist is sat(u_b + a · residual_scale · min(1, ê/g) · u_b), u_b = law(state),
+    component by component, written out; with residual_scale < 1 no component of the pre-bound twist changes sign
+    from u_b's."""
+    env = _env(mount="free", controller="ibvs_mean", residual_scale=0.9, residual_gate=gate, residual_mode="relative")
+    law = load_entry_point(VISUAL_CONTROLLERS["ibvs_mean"])(env.visual_model, env.control_dt)
+    law.reset()
+    env.reset(seed=VISUAL_TUNING_SEEDS[2])
+    a = np.array([1.0, -1.0, 0.7, -0.5, 0.9, -0.3])
+    for _ in range(250):
+        seen = env._visible
+        e = float(np.sqrt(np.mean(np.sum((env._pixels[seen] - env._desired_pixels[seen]) ** 2, axis=1))))
+        g = min(1.0, e / gate) if gate else 1.0
+        u_b = np.asarray(law(env._state, env.reference, None))
+        twist = u_b + a * 0.9 * g * u_b
+        assert np.all(twist * u_b >= 0)
+        twist = twist / max(np.linalg.norm(twist[:3]) / env.v_max, np.linalg.norm(twist[3:]) / env.w_max, 1.0)
+        _, _, terminated, truncated, info = env.step(a)
+        np.testing.assert_allclose(info["camera_twist"], twist, rtol=0, atol=1e-12)
+        if terminated or truncated:
+            break
+    assert info["is_success"], "a relative residual with s < 1 still converges"
+    env.close()
+
+
+def test_relative_residual_on_a_joint_velocity_law_uses_the_camera_twist_it_makes():
+    """ibvs_joint: u_b = J_c q̇_b, and the command is the law's with the residual twist a · s · u_b (q̇_b + J_c⁺r),
+    bounded as the env bounds a joint command; compared through the applied camera twist J_c q̇ / bound."""
+    env = _env(mount="eye_in_hand", controller="ibvs_joint", residual_scale=0.5, residual_mode="relative")
+    law = load_entry_point(VISUAL_CONTROLLERS["ibvs_joint"])(env.visual_model, env.control_dt)
+    law.reset()
+    env.reset(seed=VISUAL_TUNING_SEEDS[2])
+    a = np.array([0.8, -0.6, 0.4, -0.2, 0.5, -0.7])
+    for _ in range(3):
+        state = env._state
+        qd_b = np.asarray(law(state, env.reference, None))
+        qd = qd_b + np.linalg.pinv(state.camera_jacobian) @ (a * 0.5 * (state.camera_jacobian @ qd_b))
+        twist = state.camera_jacobian @ qd
+        bound = max(1.0, float(np.max(np.abs(qd) / env._vmax_joint)), np.linalg.norm(twist[:3]) / env.v_max,
+                    np.linalg.norm(twist[3:]) / env.w_max)
+        _, _, terminated, truncated, info = env.step(a)
+        np.testing.assert_allclose(info["camera_twist"], twist / bound, rtol=0, atol=1e-9)
     env.close()
 
 

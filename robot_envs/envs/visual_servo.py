@@ -27,6 +27,7 @@ from robot_envs.visual_task import (DEFAULT_DESIRED, DIFFICULTIES, DISC_RADIUS, 
 FEATURES = ("image", "exact")
 ACTUATIONS = ("servo", "look_and_move")
 DEPTHS = ("estimated", "desired", "true")
+RESIDUAL_MODES = ("absolute", "relative")
 #: A start is drawn again until every point lies this many disc radii (in px) inside the image, at most this often.
 START_MARGIN_RADII = 2.0
 START_TRIES = 500
@@ -113,6 +114,11 @@ class VisualServoEnv(gym.Env):
     ω = a[3:] · `max_angular_speed`; with a controller, the residual added to its twist, times `residual_scale`
     and, with `residual_gate` g > 0 (px), times min(1, ê/g), ê the RMS pixel error the camera measures (1 when no
     point is seen): a residual that vanishes at the goal, so a learned one cannot hold the camera off it.
+    `residual_mode="relative"` sizes the residual by the baseline's own twist u_b (the controller's, without a
+    residual; for `ibvs_joint` J_c q̇_b) instead of the bounds: r_i = a_i · `residual_scale` · u_b,i (· the gate), so
+    each twist component is the baseline's times 1 + s·a_i, in [1 − s, 1 + s]: a gain schedule, which with s < 1
+    can neither stop nor reverse a component of the baseline's motion (for IBVS with L̂ = L, z = L⁺e obeys
+    ż = −λ(1 + s·a_i)z_i: every component decays, whatever the policy does; the twist bound only scales it).
     For eye_to_hand the twist is the camera's motion relative to the target: the hand moves the target by its
     opposite. NaN/inf raise; values beyond [-1, 1] are clipped.
 
@@ -180,6 +186,7 @@ class VisualServoEnv(gym.Env):
     | `max_linear_speed`, `max_angular_speed` | `0.25`, `1.0` | the twist's bounds (m/s, rad/s) and the action's scale |
     | `residual_scale` | `0.2` | the residual's range as a fraction of the bounds |
     | `residual_gate` | `0.0` | g (px): the residual is scaled by min(1, ê/g), ê the measured RMS pixel error; 0: no gate |
+    | `residual_mode` | `"absolute"` | the residual's size: `"absolute"` (× the bounds) or `"relative"` (× the baseline's twist, component by component) |
     | `null_space_gain` | `10.0` | k₀ of q̇₀ = k₀∇w(q) |
     | `episode_seconds` | `10.0` | episode length (s) |
     | `physics_dt` | `0.001` | physics step (s) |
@@ -222,6 +229,7 @@ class VisualServoEnv(gym.Env):
         max_angular_speed: float = 1.0,
         residual_scale: float = 0.2,
         residual_gate: float = 0.0,
+        residual_mode: str = "absolute",
         null_space_gain: float = 10.0,
         episode_seconds: float = 10.0,
         physics_dt: float = 1e-3,
@@ -237,7 +245,7 @@ class VisualServoEnv(gym.Env):
         check_numeric_arguments(VisualServoEnv.__init__, dict(locals()))
         for name, value, choices in (("mount", mount, MOUNTS), ("features", features, FEATURES),
                                      ("actuation", actuation, ACTUATIONS), ("difficulty", difficulty, tuple(DIFFICULTIES)),
-                                     ("depth", depth, DEPTHS)):
+                                     ("depth", depth, DEPTHS), ("residual_mode", residual_mode, RESIDUAL_MODES)):
             if value not in choices:
                 raise ValueError(f"unknown {name} {value!r}; choose one of: {', '.join(choices)}")
         if render_mode not in (None, "rgb_array", "human"):
@@ -279,6 +287,7 @@ class VisualServoEnv(gym.Env):
         self.v_max, self.w_max = float(max_linear_speed), float(max_angular_speed)
         self.residual_scale, self.k0 = float(residual_scale), float(null_space_gain)
         self.residual_gate, self.success_bonus, self.step_cost = float(residual_gate), float(success_bonus), float(step_cost)
+        self.residual_mode = residual_mode
         self.physics_dt, self.frame_skip = float(physics_dt), int(round(frame_skip))
         self.control_dt = self.frame_skip * self.physics_dt
         self.episode_steps = int(round(episode_seconds * camera_fps))
@@ -517,8 +526,7 @@ class VisualServoEnv(gym.Env):
         if ctrl is None:
             command, space = action * self._twist_scale, "camera_twist"
         else:
-            residual = action * (self.residual_scale * self._gate()) * self._twist_scale if action.any() else None
-            command, space = np.asarray(ctrl(self._state, self.reference, residual), dtype=float), self.command_space
+            command, space = self._residual_command(ctrl, action), self.command_space
         if space == "camera_twist":
             command = _saturate(command, self.v_max, self.w_max)
             self._twist = command
@@ -555,6 +563,19 @@ class VisualServoEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return obs, float(reward), bool(terminated), bool(truncated), info
+
+    def _residual_command(self, ctrl, action: np.ndarray) -> np.ndarray:
+        """The controller's command with the residual of `action` (none for a zero action): a · s · gate times the
+        bounds ("absolute") or times u_b, the baseline's twist this frame, component by component ("relative")."""
+        if not action.any():
+            return np.asarray(ctrl(self._state, self.reference, None), dtype=float)
+        size = action * (self.residual_scale * self._gate())
+        if self.residual_mode == "absolute":
+            return np.asarray(ctrl(self._state, self.reference, size * self._twist_scale), dtype=float)
+        base = np.asarray(ctrl(self._state, self.reference, None), dtype=float)
+        if self.command_space == "camera_twist":  # the residual is added to the twist: no second call
+            return base + size * base
+        return np.asarray(ctrl(self._state, self.reference, size * (self._state.camera_jacobian @ base)), dtype=float)
 
     def _gate(self) -> float:
         """min(1, ê/g) of `residual_gate` g, ê the RMS pixel error of the points the camera sees now (1 with no gate
