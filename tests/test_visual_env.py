@@ -39,6 +39,7 @@ def _env(**kwargs) -> VisualServoEnv:
     ({"residual_gate": -1.0}, "residual_gate must be >= 0"),
     ({"success_bonus": -1.0}, "success_bonus must be >= 0"),
     ({"step_cost": -0.5}, "step_cost must be >= 0"),
+    ({"progress_weight": -2.0}, "progress_weight must be >= 0"),
     ({"residual_mode": "multiplicative"}, "unknown residual_mode 'multiplicative'; choose one of: absolute, relative"),
 ])
 def test_bad_arguments_name_the_problem(kwargs, message):
@@ -193,6 +194,24 @@ def test_relative_residual_on_a_joint_velocity_law_uses_the_camera_twist_it_make
                     np.linalg.norm(twist[3:]) / env.w_max)
         _, _, terminated, truncated, info = env.step(a)
         np.testing.assert_allclose(info["camera_twist"], twist / bound, rtol=0, atol=1e-9)
+    env.close()
+
+
+def test_progress_reward_is_the_log_error_fall_and_telescopes():
+    """progress_weight k: r = −e_rms/error_scale + k ln(max(e⁻, 1)/max(e, 1)) per step, e⁻ the last step's e_rms; over
+    an episode that succeeds the progress terms sum to k ln e_rms(start) (the clamp at 1 px: success is < 1 px)."""
+    env = _env(mount="free", controller="ibvs_mean", progress_weight=3.0, error_scale=4.0)
+    _, info = env.reset(seed=VISUAL_TUNING_SEEDS[3])
+    start, previous, total = info["feature_error_px"], info["feature_error_px"], 0.0
+    for _ in range(100):
+        _, reward, terminated, truncated, info = env.step(np.zeros(6))
+        progress = 3.0 * np.log(max(previous, 1.0) / max(info["feature_error_px"], 1.0))
+        assert reward == pytest.approx(-info["feature_error_px"] / 4.0 + progress, abs=1e-12)
+        total, previous = total + progress, info["feature_error_px"]
+        if terminated or truncated:
+            break
+    assert info["is_success"] and start > 5.0
+    assert total == pytest.approx(3.0 * np.log(start), rel=1e-12)
     env.close()
 
 

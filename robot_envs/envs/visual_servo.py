@@ -138,7 +138,9 @@ class VisualServoEnv(gym.Env):
     ## Rewards
     r = −e_rms/`error_scale` − `lost_weight` · (points missing)/n − `action_weight` · ‖a‖²/6, e_rms the RMS pixel
     error of the visible points (true projections against the desired pixels), − `step_cost` (a price on time),
-    + `success_bonus` on the step that succeeds; −`lost_penalty` when every point is lost; −`unstable_penalty` on an unstable step.
+    + `progress_weight` · ln(max(e_rms⁻, 1)/max(e_rms, 1)) (the log error's fall over the step, e_rms⁻ the last
+    step's: it telescopes to `progress_weight` · ln e_rms at the start over an episode that succeeds, and pays at once
+    for a faster step), + `success_bonus` on the step that succeeds; −`lost_penalty` when every point is lost; −`unstable_penalty` on an unstable step.
 
     ## Starting State
     The desired pose (default above; `options={"desired_camera_pose": [t; θu]}`) and a start drawn about it per seed
@@ -195,6 +197,7 @@ class VisualServoEnv(gym.Env):
     | `action_weight` | `1e-3` | reward: weight of ‖a‖²/6 |
     | `success_bonus` | `0.0` | reward on the step that succeeds |
     | `step_cost` | `0.0` | reward: the cost of every step (a price on the frames to converge) |
+    | `progress_weight` | `0.0` | reward: the weight of the log pixel error's fall over the step |
     | `unstable_penalty` | `100.0` | the reward of an unstable step is −`unstable_penalty` |
     | `render_mode` | `None` | `None`, `"rgb_array"` (480×360: the scene with the camera's image inset ×1.5, the desired features as black crosses), `"human"` |
 
@@ -239,6 +242,7 @@ class VisualServoEnv(gym.Env):
         action_weight: float = 1e-3,
         success_bonus: float = 0.0,
         step_cost: float = 0.0,
+        progress_weight: float = 0.0,
         unstable_penalty: float = 100.0,
         render_mode: str | None = None,
     ):
@@ -255,7 +259,7 @@ class VisualServoEnv(gym.Env):
             if not value > 0:
                 raise ValueError(f"{name} must be > 0, got {value}")
         for name, value in (("residual_scale", residual_scale), ("residual_gate", residual_gate),
-                            ("success_bonus", success_bonus), ("step_cost", step_cost), ("null_space_gain", null_space_gain),
+                            ("success_bonus", success_bonus), ("step_cost", step_cost), ("progress_weight", progress_weight), ("null_space_gain", null_space_gain),
                             ("extrinsic_rotation_error", extrinsic_rotation_error),
                             ("extrinsic_translation_error", extrinsic_translation_error), ("lost_weight", lost_weight),
                             ("lost_penalty", lost_penalty), ("action_weight", action_weight),
@@ -287,7 +291,7 @@ class VisualServoEnv(gym.Env):
         self.v_max, self.w_max = float(max_linear_speed), float(max_angular_speed)
         self.residual_scale, self.k0 = float(residual_scale), float(null_space_gain)
         self.residual_gate, self.success_bonus, self.step_cost = float(residual_gate), float(success_bonus), float(step_cost)
-        self.residual_mode = residual_mode
+        self.residual_mode, self.progress_weight = residual_mode, float(progress_weight)
         self.physics_dt, self.frame_skip = float(physics_dt), int(round(frame_skip))
         self.control_dt = self.frame_skip * self.physics_dt
         self.episode_steps = int(round(episode_seconds * camera_fps))
@@ -454,6 +458,7 @@ class VisualServoEnv(gym.Env):
         self._measure()
         obs, info = self._observe(), self._info()
         self._last_obs = obs
+        self._last_rms = info["feature_error_px"]
         return obs, info
 
     def _pose_option(self, options: dict, name: str) -> np.ndarray:
@@ -547,9 +552,10 @@ class VisualServoEnv(gym.Env):
             self._unstable = self._done = True
             info = {**self._info(), "unstable": True}
             return self._last_obs.copy(), -self.unstable_penalty, False, True, info
+        rms_before = self._last_rms
         self._measure()
         obs, info = self._observe(), self._info()
-        self._last_obs = obs
+        self._last_obs, self._last_rms = obs, info["feature_error_px"]
         n_lost = self.n_points - info["n_visible"]
         rms = info["feature_error_px"]
         terminated = info["is_success"] or info["all_features_lost"]
@@ -558,6 +564,8 @@ class VisualServoEnv(gym.Env):
         else:
             reward = (-rms / self.error_scale - self.lost_weight * n_lost / self.n_points - self.action_weight * float(action @ action) / 6
                       - self.step_cost + self.success_bonus * info["is_success"])
+            if self.progress_weight and np.isfinite(rms_before):
+                reward += self.progress_weight * np.log(max(rms_before, 1.0) / max(rms, 1.0))
         truncated = self._step_count >= self.episode_steps
         self._done = terminated or truncated
         if self.render_mode == "human":
