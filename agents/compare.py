@@ -133,7 +133,8 @@ def compare(config: CompareConfig, echo=print) -> dict:
     os.makedirs(out, exist_ok=True)
     for r in rows:
         second = f", {r['second_metric']} {r['second_mean']:.4g} ±{r['second_ci95']:.2g}" if "second_metric" in r else ""
-        echo(f"{r['variant']:<32} {metric} {r['mean']:.4g} ±{r['ci95']:.2g} (95 % over {r['interval_over']}){second}, return {r['return']:.4g}")
+        spread = f" ±{r['ci95']:.2g} (95 % over {r['interval_over']})" if math.isfinite(r["ci95"]) else f" (over {r['interval_over']})"
+        echo(f"{r['variant']:<32} {metric} {r['mean']:.4g}{spread}{second}, return {r['return']:.4g}")
     with open(os.path.join(out, "compare.csv"), "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=["variant", "metric", "mean", "ci95", "interval_over", "return", "runs", "second_metric",
                                                "second_mean", "second_ci95"], extrasaction="ignore")

@@ -7,7 +7,7 @@
 # agents.residual), scratch (used with --controller none), eval (freq: env steps between evaluations; episodes: how
 # many of the env's evaluation seeds), checkpoint_freq (env steps), image (optional: values that replace these when the
 # env kwargs set obs_image: true).
-version: 7
+version: 8
 
 # LEARNING.md's best probe (computed_torque under a 2 kg payload: 2.4× lower RMS error at 100k steps):
 # residual_scale 0.2 (a 2 kg payload needs ~10 N·m at the shoulder: 0.2 × 87 N·m = 17 N·m), gamma 0.9,
@@ -75,12 +75,19 @@ peg:
 # the camera off it; with version 4 a residual did, 0/10 from 35k steps) and target_entropy "initial", α held in the
 # warm-up (PegInHole's version 5). Seed 0, 40k steps, exact features, with --env-kwargs success_bonus 100 and
 # residual_scale 0.5: 100/100 converged on seeds 100–199, but in 16.1 frames against ibvs_mean's 14.8 (docs/agents.md).
+# Version 8: the residual as a gain schedule (residual_mode "relative", residual_scale 0.9: each component of
+# ibvs_mean's twist times 1 + 0.9·a_i, so it can neither stop nor reverse it, and it vanishes at the goal with the
+# twist: no gate) and a reward that prices time (step_cost 1, progress_weight 1: the log pixel error's fall per step;
+# error_scale 1000 makes the error term negligible; with error_scale 10 the agent traded frames for a smaller error
+# in the transient), gamma 0.9. Chosen on seed 0 watching the periodic evaluation (seeds 100–109; docs/agents.md has
+# every run); the bar is quoted on seeds 200–299.
 visual:
-  env_kwargs: {residual_gate: 10.0}
+  env_kwargs: {residual_mode: relative, residual_scale: 0.9, residual_gate: 0.0, step_cost: 1.0, progress_weight: 1.0,
+               error_scale: 1000.0}
   policy_kwargs: {net_arch: [64, 64]}
-  algo_kwargs: {learning_rate: 3.0e-4, buffer_size: 100000, batch_size: 256, gamma: 0.98, tau: 0.005, train_freq: 4,
+  algo_kwargs: {learning_rate: 3.0e-4, buffer_size: 100000, batch_size: 256, gamma: 0.9, tau: 0.005, train_freq: 4,
                 gradient_steps: 1}
-  normalize: {norm_obs: true, norm_reward: true, gamma: 0.98}
+  normalize: {norm_obs: true, norm_reward: true, gamma: 0.9}
   residual: {learning_starts: 100, log_std_init: -3.0, policy_warmup: true, actor_warmup_steps: 2500, target_entropy: initial}
   scratch: {learning_starts: 1000}
   eval: {freq: 5000, episodes: 10}
