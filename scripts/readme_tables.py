@@ -414,14 +414,15 @@ def visual_tables(root: str, bench_runs) -> dict[str, str]:
 COMPARE_UNITS = {"rms_error": "rad", "rms_position_error": "m", "success_rate": "%", "steps_to_converge": "frames", "insert_time": "s"}
 
 
-def _pm(mean: float, ci: float) -> str:
-    return _fmt(mean) if not math.isfinite(ci) else f"{_fmt(mean)} ± {_fmt(ci, 2)}"
+def _pm(mean: float, ci: float, digits: int = 3) -> str:
+    return _fmt(mean, digits) if not math.isfinite(ci) else f"{_fmt(mean, digits)} ± {_fmt(ci, 2)}"
 
 
 def compare_table(summary: dict) -> str:
     """A `robot-envs compare` table (its compare.json): per variant the metric, mean ± 95 % half-width (the
     baseline's over the evaluation seeds, the agents' over training seeds), the second metric where the env has one,
-    the return and each training seed's value."""
+    the return and each training seed's value. The second metric with 4 digits: the differences there are small
+    (VisualServo's frames to converge, 15.04 against 14.68)."""
     rows = summary["rows"]
     metric = rows[0]["metric"]
     second = rows[0].get("second_metric")
@@ -433,7 +434,7 @@ def compare_table(summary: dict) -> str:
     for r in rows:
         cells = [r["variant"], _pm(r["mean"], r["ci95"]), r["interval_over"]]
         if second:
-            cells.append(_pm(r["second_mean"], r["second_ci95"]) + ("" if r.get("second_runs", 1) in (1, r["runs"]) else
+            cells.append(_pm(r["second_mean"], r["second_ci95"], 4) + ("" if r.get("second_runs", 1) in (1, r["runs"]) else
                                                                    f" ({r['second_runs']} of {r['runs']} runs)"))
         cells += [_fmt(r["return"]), ", ".join(_fmt(v) for v in r.get("per_seed", [])) or "–"]
         lines.append("| " + " | ".join(str(c) for c in cells) + " |")

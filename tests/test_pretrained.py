@@ -17,7 +17,7 @@ FILES = {"model.zip", "vecnormalize.pkl", "config.yaml", "train.json", "eval.csv
 
 
 def test_shipped_agents_are_small_and_hold_the_policy_and_metadata_only():
-    assert [p.name for p in PRETRAINED] == ["joint_payload2_computed_torque_sac", "peg_impedance_sac"]
+    assert [p.name for p in PRETRAINED] == ["joint_payload2_computed_torque_sac", "peg_impedance_sac", "visual_ibvs_mean_sac"]
     total = 0
     for agent in PRETRAINED:
         names = {p.name for p in agent.iterdir()}
