@@ -123,22 +123,33 @@ def test_zero_action_reproduces_the_baseline_law(mount):
     raw.close()
 
 
+def _env_and_law(controller: str, **kwargs):
+    """An env on VISUAL_TUNING_SEEDS[2] and its controller's law built apart, to write the command out against."""
+    env = _env(controller=controller, **kwargs)
+    law = load_entry_point(VISUAL_CONTROLLERS[controller])(env.visual_model, env.control_dt)
+    law.reset()
+    env.reset(seed=VISUAL_TUNING_SEEDS[2])
+    return env, law
+
+
+def _gate_written_out(env, gate: float) -> float:
+    """min(1, ê/g), ê the RMS of measured − desired pixels of the points seen; 1 without a gate."""
+    seen = env._visible
+    e = float(np.sqrt(np.mean(np.sum((env._pixels[seen] - env._desired_pixels[seen]) ** 2, axis=1))))
+    return min(1.0, e / gate) if gate else 1.0
+
+
 @pytest.mark.parametrize("gate", [0.0, 8.0])
 def test_residual_is_scaled_by_residual_scale_and_the_error_gate(gate):
     """With an action a the camera twist is sat(law(state) + a · residual_scale · min(1, ê/g) · [v_max; ω_max]), ê
     the RMS of measured − desired pixels, written out here on the env's own measurement (free camera, exact
     features); g = 0 leaves the residual ungated. Checked over frames on both sides of ê = g."""
-    env = _env(mount="free", controller="ibvs_mean", residual_scale=0.3, residual_gate=gate)
-    law = load_entry_point(VISUAL_CONTROLLERS["ibvs_mean"])(env.visual_model, env.control_dt)
-    law.reset()
-    env.reset(seed=VISUAL_TUNING_SEEDS[2])
+    env, law = _env_and_law("ibvs_mean", mount="free", residual_scale=0.3, residual_gate=gate)
     scale = np.array([env.v_max] * 3 + [env.w_max] * 3)
     a = np.array([0.5, -0.4, 0.3, -0.2, 0.6, -0.1])
     gates = []
     for _ in range(40):
-        seen = env._visible
-        e = float(np.sqrt(np.mean(np.sum((env._pixels[seen] - env._desired_pixels[seen]) ** 2, axis=1))))
-        g = min(1.0, e / gate) if gate else 1.0
+        g = _gate_written_out(env, gate)
         gates.append(g)
         twist = np.asarray(law(env._state, env.reference, None)) + a * 0.3 * g * scale
         twist = twist / max(np.linalg.norm(twist[:3]) / env.v_max, np.linalg.norm(twist[3:]) / env.w_max, 1.0)
@@ -156,15 +167,10 @@ def test_relative_residual_rescales_each_component_of_the_baseline_twist(gate):
     """residual_mode="relative": the twist is sat(u_b + a · residual_scale · min(1, ê/g) · u_b), u_b = law(state),
     component by component, written out; with residual_scale < 1 no component of the pre-bound twist changes sign
     from u_b's."""
-    env = _env(mount="free", controller="ibvs_mean", residual_scale=0.9, residual_gate=gate, residual_mode="relative")
-    law = load_entry_point(VISUAL_CONTROLLERS["ibvs_mean"])(env.visual_model, env.control_dt)
-    law.reset()
-    env.reset(seed=VISUAL_TUNING_SEEDS[2])
+    env, law = _env_and_law("ibvs_mean", mount="free", residual_scale=0.9, residual_gate=gate, residual_mode="relative")
     a = np.array([1.0, -1.0, 0.7, -0.5, 0.9, -0.3])
     for _ in range(250):
-        seen = env._visible
-        e = float(np.sqrt(np.mean(np.sum((env._pixels[seen] - env._desired_pixels[seen]) ** 2, axis=1))))
-        g = min(1.0, e / gate) if gate else 1.0
+        g = _gate_written_out(env, gate)
         u_b = np.asarray(law(env._state, env.reference, None))
         twist = u_b + a * 0.9 * g * u_b
         assert np.all(twist * u_b >= 0)
@@ -180,10 +186,7 @@ def test_relative_residual_rescales_each_component_of_the_baseline_twist(gate):
 def test_relative_residual_on_a_joint_velocity_law_uses_the_camera_twist_it_makes():
     """ibvs_joint: u_b = J_c q̇_b, and the command is the law's with the residual twist a · s · u_b (q̇_b + J_c⁺r),
     bounded as the env bounds a joint command; compared through the applied camera twist J_c q̇ / bound."""
-    env = _env(mount="eye_in_hand", controller="ibvs_joint", residual_scale=0.5, residual_mode="relative")
-    law = load_entry_point(VISUAL_CONTROLLERS["ibvs_joint"])(env.visual_model, env.control_dt)
-    law.reset()
-    env.reset(seed=VISUAL_TUNING_SEEDS[2])
+    env, law = _env_and_law("ibvs_joint", mount="eye_in_hand", residual_scale=0.5, residual_mode="relative")
     a = np.array([0.8, -0.6, 0.4, -0.2, 0.5, -0.7])
     for _ in range(3):
         state = env._state
