@@ -115,7 +115,9 @@ def _line(name: str, s: dict, env_key: str) -> str:
                 f"return {s['return']:.4g} ±{s['return_ci95']:.2g}, all lost {s['all_features_lost']}, unstable {s['unstable']}")
     if env_key == "peg":
         head = f"success {s['success_rate']:.0f} % [{s['success_low']:.0f}, {s['success_high']:.0f}] {s['successes']}/{s['episodes']}"
-        force = f", insertion {s.get('insert_time', math.nan):.3g} s (successes), peak force {s['max_force']:.3g} N"
+        t = s.get("insert_time") if s.get("insert_time") is not None else math.nan
+        insertion = f"insertion {t:.3g} s (successes)" if math.isfinite(t) else "insertion – (no success)"
+        force = f", {insertion}, peak force {s['max_force']:.3g} N"
         return f"{name:<26} {head}{force}, return {s['return']:.4g} ±{s['return_ci95']:.2g}, unstable {s['unstable']}"
     metric = MAIN_METRIC[env_key][0]
     unit = "rad" if env_key == "joint" else "m"
