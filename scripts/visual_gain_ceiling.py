@@ -7,13 +7,15 @@ error, image features, the twist bounded at 0.25 m/s and 1 rad/s.
 
 Prints per gain the success rate and the mean frames to converge (a failure counted at the episode's length),
 and the paired difference to λ = the first gain; then the same for constant residuals a of SAC config version 8's
-family (relative, residual_scale 0.9: the twist × (1 + 0.9a)) on the first gain; writes runs/visual_gain_ceiling/results.json. It bounds what a
-residual on the twist can gain by speed alone: the twist is at its bound for most of an episode.
+family (relative, residual_scale 0.9: the twist × (1 + 0.9a)) on the first gain; writes
+runs/visual_gain_ceiling/results.json. It bounds what a residual on the twist can gain by speed alone: the twist is
+at its bound for most of an episode.
 
 It also prints the speed bounds' minimum time, the frames no controller can beat: the camera must cover the
 distance d and the rotation angle θ between its start and the pose it succeeds at (nearly: another law may
-succeed at a pose a little further off), at ‖v‖ ≤ 0.25 m/s and ‖ω‖ ≤ 1 rad/s, so it needs at least ⌈max(Δd/v_max, Δθ/ω_max)/dt⌉ frames, Δd, Δθ the pose error's fall from the
-start to where the first gain's run succeeded (a bound that ignores the arm's lag, so no law reaches it).
+succeed at a pose a little further off), at ‖v‖ ≤ 0.25 m/s and ‖ω‖ ≤ 1 rad/s, so it needs at least
+⌈max(Δd/v_max, Δθ/ω_max)/dt⌉ frames, Δd, Δθ the pose error's fall from the start to where the first gain's run
+succeeded (a bound that ignores the arm's lag, so no law reaches it).
 """
 
 from __future__ import annotations

@@ -140,7 +140,8 @@ class VisualServoEnv(gym.Env):
     error of the visible points (true projections against the desired pixels), − `step_cost` (a price on time),
     + `progress_weight` · ln(max(e_rms⁻, 1)/max(e_rms, 1)) (the log error's fall over the step, e_rms⁻ the last
     step's: it telescopes to `progress_weight` · ln e_rms at the start over an episode that succeeds, and pays at once
-    for a faster step), + `success_bonus` on the step that succeeds; −`lost_penalty` when every point is lost; −`unstable_penalty` on an unstable step.
+    for a faster step), + `success_bonus` on the step that succeeds; −`lost_penalty` when every point is lost;
+    −`unstable_penalty` on an unstable step.
 
     ## Starting State
     The desired pose (default above; `options={"desired_camera_pose": [t; θu]}`) and a start drawn about it per seed
@@ -259,7 +260,8 @@ class VisualServoEnv(gym.Env):
             if not value > 0:
                 raise ValueError(f"{name} must be > 0, got {value}")
         for name, value in (("residual_scale", residual_scale), ("residual_gate", residual_gate),
-                            ("success_bonus", success_bonus), ("step_cost", step_cost), ("progress_weight", progress_weight), ("null_space_gain", null_space_gain),
+                            ("success_bonus", success_bonus), ("step_cost", step_cost),
+                            ("progress_weight", progress_weight), ("null_space_gain", null_space_gain),
                             ("extrinsic_rotation_error", extrinsic_rotation_error),
                             ("extrinsic_translation_error", extrinsic_translation_error), ("lost_weight", lost_weight),
                             ("lost_penalty", lost_penalty), ("action_weight", action_weight),
