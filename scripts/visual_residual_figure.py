@@ -21,7 +21,8 @@ DATA = os.path.join(ROOT, "docs", "results", "visual_residual")
 RUNS = {"gateA_eval.csv": "gate 10 px, bonus 20, scale 0.5, exact",
         "gateB_eval.csv": "gate 3 px, bonus 100, scale 0.5, exact",
         "td3C_eval.csv": "TD3, gate 10 px, bonus 100, scale 0.5, exact",
-        "sacD_eval.csv": "config v5 (gate 10 px), bonus 100, scale 0.5, exact"}
+        "sacD_eval.csv": "config v5 (gate 10 px), bonus 100, scale 0.5, exact",
+        "v8_s0_150k_eval.csv": "config v8 seed 0, resumed to 150k"}
 #: config version 8 (relative residual, a reward that prices time): its 5 training seeds (mean, min–max band), from
 #: `robot-envs compare --env visual` (docs/results/compare_visual/s<k>_eval.csv).
 V8 = [os.path.join(ROOT, "docs", "results", "compare_visual", f"s{k}_eval.csv") for k in range(5)]
@@ -48,7 +49,8 @@ def main(argv=None) -> int:
         color, linestyle = plot_style.style(label)
         top.plot(t, [float(r["success_rate"]) for r in rows], color=color, linestyle=linestyle, marker="o", ms=3, label=label)
         bottom.plot(t, [float(r["steps_to_converge"]) for r in rows], color=color, linestyle=linestyle, marker="o", ms=3, label=label)
-        exact = float(rows[0]["steps_to_converge"])  # the untrained residual is ibvs_mean (tested); these ran on exact features
+        if label.endswith(", exact"):  # the untrained residual is ibvs_mean (tested), here on exact features
+            exact = float(rows[0]["steps_to_converge"])
     v8 = []
     for path in V8:
         with open(path) as f:
