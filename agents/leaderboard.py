@@ -7,12 +7,15 @@ Stages, in order, each resumable (the same command with the same --out continues
                   training run's env steps) → <out>/tune/gains.json
     baselines     the baseline with its default and with its tuned gains, zero residual, on the benchmark seeds (and,
                   for a tier, the same two on the env it is a tier of: its nominal error) → <out>/baselines.json
-    residual      `seeds` runs of the residual (the packaged config entry of the env) on the tuned baseline, training
+    residual_tune Optuna TPE over the residual's γ, learning rate, network width, the env's reward weights and the
+                  residual's range (residual_scale), on the tuned baseline: `scratch_trials` runs of `scratch_timesteps`
+                  each on training seeds 10, 11, …, each scored at its end on the env's tuning seeds
+                  (robot_envs.tools.tune's objective); its first trial is the packaged configuration (agents/configs:
+                  those of its values inside the space) → <out>/residual_tune/{study.db, config.yaml, best.json}
+    residual      `seeds` runs of the residual with residual_tune's configuration on the tuned baseline, training
                   seeds 0 … seeds − 1 → <out>/residual/s<k>/, each then run on the benchmark seeds (benchmark.json)
-    scratch_tune  Optuna TPE over RL from scratch's γ, learning rate, network width and the env's reward weights (and
-                  its action range where the env has one): `scratch_trials` runs of `scratch_timesteps` each on training
-                  seeds 10, 11, …, each scored at its end on the env's tuning seeds (robot_envs.tools.tune's
-                  objective) → <out>/scratch_tune/{study.db, config.yaml}
+    scratch_tune  the same study for RL from scratch (no controller; its action range where the env has one), the
+                  same budget → <out>/scratch_tune/
     scratch       `seeds` runs from scratch with the tuned configuration → <out>/scratch/s<k>/ (as residual)
     table         leaderboard.json and leaderboard.png in <out>; with `docs`, their copies in docs/results/leaderboard/
                   and docs/leaderboard_<env>.png, and docs/benchmark.md's generated section (agents.leaderboard_report)
@@ -23,11 +26,11 @@ benchmark seeds is its success rate (Wilson's 95 % interval) or, for a tracking 
 that diverges scores inf and is counted apart; the median's distribution-free 95 % interval); a learner's row is the
 mean of its runs' figures with the t-interval over training seeds (agents.leaderboard_report).
 
-Budgets: the tuned baseline's study spends `tune_budget` env steps (default: `timesteps`, one run's); the residual
-trains with the env's packaged configuration (agents/configs/<algo>.yaml, chosen on the default env by hand: the
-trials of docs/agents.md — about four runs' worth of env steps for JointTracking, more for PegInHole and VisualServo),
-scratch with the configuration its own study chose (default 8 trials of half a run: four runs' worth); every learner
-run of the table has `timesteps`.
+Budgets: the tuned baseline's study spends `tune_budget` env steps (default: `timesteps`, one run's); each learner's
+study the same `scratch_trials` × `scratch_timesteps` (default 8 trials of half a run: four runs' worth), starting
+from the env's packaged configuration (agents/configs/<algo>.yaml, chosen on the default env by hand: docs/agents.md),
+each study's first trial; every learner run of the table has `timesteps`. A directory `residual_packaged/`
+(runs of the packaged configuration, kept from before the residual had a study) is reported as a row of its own.
 """
 
 from __future__ import annotations
@@ -47,7 +50,7 @@ from robot_envs.tasks.tiers import (
 )
 from robot_envs.tools import parallel
 
-STAGES = ("tune", "baselines", "residual", "scratch_tune", "scratch", "table")
+STAGES = ("tune", "baselines", "residual_tune", "residual", "scratch_tune", "scratch", "table")
 
 
 #: Scratch's search: name → (kind, choices or (low, high)); the dotted name is where the value goes in a config entry.
@@ -64,7 +67,17 @@ SCRATCH_ENV = {
     "peg": {"env_kwargs.success_bonus": ("float", (10.0, 300.0)), "env_kwargs.force_weight": ("log", (0.1, 10.0))},
     "visual": {"env_kwargs.step_cost": ("float", (0.0, 2.0)), "env_kwargs.progress_weight": ("float", (0.0, 2.0))},
 }
-#: Training seeds of scratch's tuning trials: 10, 11, … (never those of the leaderboard's runs, 0 … seeds − 1).
+#: The residual's search beyond SCRATCH_COMMON: the env's reward weights and the residual's range, per base env (a range
+#: that holds the packaged value: the study's first trial).
+RESIDUAL_ENV = {
+    "joint": {"env_kwargs.action_weight": ("log", (1e-5, 1e-1)), "env_kwargs.residual_scale": ("log", (0.01, 0.3))},
+    "cartesian": {"env_kwargs.action_weight": ("log", (1e-5, 1e-1)), "env_kwargs.residual_scale": ("log", (0.01, 0.3))},
+    "peg": {"env_kwargs.success_bonus": ("float", (10.0, 300.0)), "env_kwargs.force_weight": ("log", (0.1, 10.0)),
+            "env_kwargs.residual_scale": ("log", (0.05, 1.0))},
+    "visual": {"env_kwargs.step_cost": ("float", (0.0, 2.0)), "env_kwargs.progress_weight": ("float", (0.0, 2.0)),
+               "env_kwargs.residual_scale": ("float", (0.1, 1.0))},
+}
+#: Training seeds of each learner study's trials: 10, 11, … (never those of the leaderboard's runs, 0 … seeds − 1).
 SCRATCH_TUNE_SEED0 = 10
 MAX_SCRATCH_TRIALS = 30  # training seed 39 is the last whose env seeds stay below the validation seeds (agents.envs)
 
@@ -121,8 +134,9 @@ def check(config: LeaderboardConfig) -> tuple:
     unknown = [s for s in config.stages if s not in STAGES]
     if unknown or not config.stages:
         raise ValueError(f"unknown stage(s) {', '.join(unknown) or '(none given)'}; choose from: {', '.join(STAGES)}")
-    if spec.base_key not in SCRATCH_ENV:
-        raise ValueError(f"the leaderboard has no scratch search space for env {spec.base_key!r} (it has: {', '.join(SCRATCH_ENV)})")
+    for table, what in ((SCRATCH_ENV, "scratch"), (RESIDUAL_ENV, "residual")):
+        if spec.base_key not in table:
+            raise ValueError(f"the leaderboard has no {what} search space for env {spec.base_key!r} (it has: {', '.join(table)})")
     parallel.check_backend(config.backend, config.ray_address)
     out = config.out or os.path.join("runs", "leaderboard", f"{spec.key}_{controller}_{config.algo}")
     if config.backend == "ray":
@@ -147,8 +161,8 @@ def leaderboard(config: LeaderboardConfig, echo=print) -> dict | None:
             _baselines(spec, controller, out, seeds, dict(config.env_kwargs or {}), echo)
         elif stage in ("residual", "scratch"):
             _learners(config, spec, controller, out, seeds, stage, echo)
-        elif stage == "scratch_tune":
-            _scratch_tune(config, spec, out, echo)
+        elif stage in ("residual_tune", "scratch_tune"):
+            _learner_tune(config, spec, controller, out, stage.split("_")[0], echo)
         else:
             from agents.leaderboard_report import report
 
@@ -242,14 +256,10 @@ def _train_and_benchmark(train_config, seeds: tuple[int, ...], lines: bool = Fal
 def _learners(config, spec, controller, out, seeds, variant, echo) -> None:
     from agents.train import TrainConfig, resolve
 
-    if variant == "residual":
-        gains = tuned_gains(out)
-        kwargs, file, name = {**(config.env_kwargs or {}), **({"controller_kwargs": gains} if gains else {})}, config.config, controller
-    else:
-        file = os.path.join(out, "scratch_tune", "config.yaml")
-        if not os.path.isfile(file):
-            raise FileNotFoundError(f"{file} is missing: run the scratch_tune stage first (--stages scratch_tune)")
-        kwargs, name = dict(config.env_kwargs or {}), "none"
+    file = os.path.join(out, f"{variant}_tune", "config.yaml")
+    if not os.path.isfile(file):
+        raise FileNotFoundError(f"{file} is missing: run the {variant}_tune stage first (--stages {variant}_tune)")
+    kwargs, name = _learner_env(config, out, variant, controller)
     jobs = []
     for seed in range(config.seeds):
         train = TrainConfig(env=spec.key, controller=name, algo=config.algo, timesteps=config.timesteps, seed=seed, n_envs=config.n_envs,
@@ -273,11 +283,24 @@ def _headline(spec, summary: dict) -> str:
     return f"{spec.metric.name} {summary[spec.metric.name]:.4g} {spec.metric.unit}"
 
 
-# ---- scratch's own tuning ----------------------------------------------------------------------------------------------
+# ---- each learner's own tuning -----------------------------------------------------------------------------------------
 
 def scratch_space(key: str) -> dict:
     """Scratch's search space for an env (its base key's reward weights)."""
     return {**SCRATCH_COMMON, **SCRATCH_ENV[env_spec(key).base_key]}
+
+
+def residual_space(key: str) -> dict:
+    """The residual's search space for an env (its base key's reward weights and residual range)."""
+    return {**SCRATCH_COMMON, **RESIDUAL_ENV[env_spec(key).base_key]}
+
+
+def _learner_env(config, out: str, variant: str, controller: str) -> tuple[dict, str]:
+    """A learner's env kwargs (the residual's on the tuned gains) and its controller's name."""
+    if variant == "scratch":
+        return dict(config.env_kwargs or {}), "none"
+    gains = tuned_gains(out)
+    return {**(config.env_kwargs or {}), **({"controller_kwargs": gains} if gains else {})}, controller
 
 
 def _suggest(trial, space: dict) -> dict:
@@ -301,8 +324,33 @@ def override(params: dict) -> dict:
     return entry
 
 
-def scratch_config_file(config, spec, params: dict, path: str) -> str:
-    """Write a whole --config entry for scratch: the packaged entry (with the user's config.config over it) and the
+def packaged_params(config, spec, space: dict) -> dict:
+    """The packaged configuration's values of a search space's parameters (an env kwarg it does not set: the tier's, else
+    the env's default), those inside the space only: a learner study's first trial."""
+    import inspect
+
+    from agents.config import load_config
+    from robot_envs.core.control import load_entry_point
+
+    base = load_config(config.algo, spec.key, config.config)
+    env_class = load_entry_point(spec.entry_point).env_class
+    defaults = {k: p.default for k, p in inspect.signature(env_class).parameters.items()}
+    params = {}
+    for dotted, (kind, values) in space.items():
+        block, key = dotted.split(".", 1)
+        value = (base.get(block) or {}).get(key, spec.kwargs.get(key, defaults.get(key)) if block == "env_kwargs" else None)
+        if key == "net_arch" and isinstance(value, list):
+            value = "x".join(str(w) for w in value)
+        if kind == "choice":
+            if value in values:
+                params[dotted] = value
+        elif isinstance(value, (int, float)) and not isinstance(value, bool) and values[0] <= value <= values[1]:
+            params[dotted] = float(value)
+    return params
+
+
+def learner_config_file(config, spec, params: dict, path: str) -> str:
+    """Write a whole --config entry for a learner: the packaged entry (with the user's config.config over it) and the
     trial's values over that; γ also goes to VecNormalize's return discount where the entry normalizes."""
     from agents.config import ENTRY_KEYS, _merge, load_config
 
@@ -310,63 +358,74 @@ def scratch_config_file(config, spec, params: dict, path: str) -> str:
     changes = override(params)
     if isinstance(base.get("normalize"), dict) and "gamma" in changes.get("algo_kwargs", {}):
         changes["normalize"] = {"gamma": changes["algo_kwargs"]["gamma"]}
-    entry = _merge({k: base[k] for k in ENTRY_KEYS if k in base}, changes, f"scratch trial {params}")
+    entry = _merge({k: base[k] for k in ENTRY_KEYS if k in base}, changes, f"leaderboard trial {params}")
     os.makedirs(os.path.dirname(path), exist_ok=True)
     with open(path, "w") as f:
-        yaml.safe_dump({"version": "leaderboard-scratch", spec.key: entry}, f, sort_keys=False)
+        yaml.safe_dump({"version": "leaderboard-tuned", spec.key: entry}, f, sort_keys=False)
     return path
 
 
-def _scratch_tune(config, spec, out, echo) -> None:
+scratch_config_file = learner_config_file
+
+
+def _learner_tune(config, spec, controller, out, variant, echo) -> None:
+    """One learner's study (residual or scratch): `scratch_trials` runs of `scratch_timesteps`, each scored on tuning
+    seeds; the best trial's configuration → <out>/<variant>_tune/config.yaml."""
     import optuna
 
     from agents.train import TrainConfig
     from robot_envs.tools.progress import Progress
     from robot_envs.tools.tune import objective_value
 
-    where = os.path.join(out, "scratch_tune")
+    stage = f"{variant}_tune"
+    where = os.path.join(out, stage)
     final = os.path.join(where, "config.yaml")
     if os.path.isfile(final):
-        echo(f"leaderboard: scratch_tune: done ({final})")
+        echo(f"leaderboard: {stage}: done ({final})")
         return
     os.makedirs(where, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(study_name=f"{spec.key}_scratch", storage=f"sqlite:///{os.path.abspath(os.path.join(where, 'study.db'))}",
+    study = optuna.create_study(study_name=f"{spec.key}_{variant}", storage=f"sqlite:///{os.path.abspath(os.path.join(where, 'study.db'))}",
                                 load_if_exists=True, direction="maximize", sampler=optuna.samplers.TPESampler(seed=0))
+    space = residual_space(spec.key) if variant == "residual" else scratch_space(spec.key)
+    if not study.trials:  # the first trial: the packaged configuration (its values inside the space)
+        study.enqueue_trial(packaged_params(config, spec, space), user_attrs={"packaged": True})
     for stale in [t for t in study.trials if t.state == optuna.trial.TrialState.RUNNING]:
         study.tell(stale.number, state=optuna.trial.TrialState.FAIL)  # a stop mid-trial: its run continues under the same params
-        study.enqueue_trial(stale.params)
-    space = scratch_space(spec.key)
+        study.enqueue_trial(stale.params, user_attrs=dict(stale.user_attrs))
     steps = config.scratch_timesteps or max(config.timesteps // 2, 1)
     episodes = spec.tuning_seeds[: config.scratch_episodes]
+    env_kwargs, name = _learner_env(config, out, variant, controller)
 
     def objective(trial):
         params = _suggest(trial, space)
         tag = hashlib.sha1(json.dumps(params, sort_keys=True).encode()).hexdigest()[:8]
         seed = _trial_seed(where, tag)
         trial.set_user_attr("run", os.path.join(where, tag))
-        file = scratch_config_file(config, spec, params, os.path.join(where, tag, "override.yaml"))
-        train = TrainConfig(env=spec.key, controller="none", algo=config.algo, timesteps=steps, seed=seed, n_envs=config.n_envs, config=file,
-                            env_kwargs=dict(config.env_kwargs or {}) or None, out=os.path.join(where, tag, "run"), progress="off", room_check=False)
+        file = learner_config_file(config, spec, params, os.path.join(where, tag, "override.yaml"))
+        train = TrainConfig(env=spec.key, controller=name, algo=config.algo, timesteps=steps, seed=seed, n_envs=config.n_envs, config=file,
+                            env_kwargs=env_kwargs or None, out=os.path.join(where, tag, "run"), progress="off", room_check=False)
         result = _train_and_benchmark(train, tuple(episodes), config.backend == "local")
         value = objective_value(spec, result["episodes"])
         trial.set_user_attr("headline", _headline(spec, result["summary"]))
         return value if math.isfinite(value) else -1e9
 
     done = len([t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE])
-    with Progress(max(config.scratch_trials - done, 0), f"leaderboard {spec.key} scratch_tune", unit="trial") as bar:
+    with Progress(max(config.scratch_trials - done, 0), f"leaderboard {spec.key} {stage}", unit="trial") as bar:
         while done < config.scratch_trials:
             study.optimize(objective, n_trials=1, catch=())
             done += 1
             last = study.trials[-1]
             bar.advance(1, f"trial {done}: {last.user_attrs.get('headline')} (objective {last.value:.4g}); best {study.best_value:.4g}")
     best = study.best_trial
-    scratch_config_file(config, spec, best.params, final)
+    learner_config_file(config, spec, best.params, final)
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    packaged = [t for t in complete if t.user_attrs.get("packaged")]
     _write_json(os.path.join(where, "best.json"), {"params": best.params, "objective": best.value, "trials": done,
                                                    "timesteps_per_trial": steps, "seeds": list(episodes),
-                                                   "trials_table": [{"params": t.params, "objective": t.value, **t.user_attrs}
-                                                                    for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]})
-    echo(f"leaderboard: scratch_tune: {done} trials of {steps} steps; best objective {best.value:.4g} ({best.params}); {final}")
+                                                   "packaged_objective": packaged[0].value if packaged else None,
+                                                   "trials_table": [{"params": t.params, "objective": t.value, **t.user_attrs} for t in complete]})
+    echo(f"leaderboard: {stage}: {done} trials of {steps} steps; best objective {best.value:.4g} ({best.params}); {final}")
 
 
 def _trial_seed(where: str, tag: str) -> int:

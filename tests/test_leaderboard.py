@@ -9,8 +9,8 @@ import os
 import pytest
 import yaml
 
-from agents.leaderboard import (LeaderboardConfig, check, leaderboard, override, scratch_config_file, scratch_space, tuned_gains,
-                                _trial_seed)
+from agents.leaderboard import (LeaderboardConfig, check, leaderboard, learner_config_file, override, packaged_params, residual_space,
+                                scratch_space, tuned_gains, _trial_seed)
 from robot_envs.core import seeds
 from robot_envs.core.env_table import ENVS
 
@@ -60,7 +60,7 @@ def test_scratch_search_reaches_the_config_entry(tmp_path):
     assert {"algo_kwargs.gamma", "algo_kwargs.learning_rate", "policy_kwargs.net_arch", "env_kwargs.success_bonus"} <= set(space)
     params = {"algo_kwargs.gamma": 0.95, "policy_kwargs.net_arch": "256x256", "env_kwargs.action_weight": 0.01}
     assert override(params) == {"algo_kwargs": {"gamma": 0.95}, "policy_kwargs": {"net_arch": [256, 256]}, "env_kwargs": {"action_weight": 0.01}}
-    path = scratch_config_file(config(tmp_path), ENVS["joint_hard"], params, str(tmp_path / "s" / "c.yaml"))
+    path = learner_config_file(config(tmp_path), ENVS["joint_hard"], params, str(tmp_path / "s" / "c.yaml"))
     from agents.config import load_config
 
     entry = load_config("sac", "joint_hard", path)
@@ -73,6 +73,31 @@ def test_scratch_search_reaches_the_config_entry(tmp_path):
     os.makedirs(where)
     first, second = _trial_seed(where, "aaaa"), _trial_seed(where, "bbbb")
     assert (first, second) == (10, 11) and _trial_seed(where, "aaaa") == 10
+
+
+def test_each_learner_study_starts_from_the_packaged_configuration(tmp_path):
+    """The first trial of a study: the packaged entry's values (agents/configs/sac.yaml), an env kwarg the entry leaves
+    unset taken from the tier, else the env's signature; a value outside the space is left to the sampler."""
+    import inspect
+
+    import yaml as _yaml
+
+    from robot_envs.envs.peg_in_hole import PegInHoleEnv
+
+    packaged = _yaml.safe_load(open(os.path.join(os.path.dirname(__file__), "..", "agents", "configs", "sac.yaml")))["peg"]
+    cfg = LeaderboardConfig(env="peg_hard")
+    got = packaged_params(cfg, ENVS["peg_hard"], residual_space("peg_hard"))
+    assert got["env_kwargs.residual_scale"] == pytest.approx(packaged["env_kwargs"]["residual_scale"], rel=1e-12)
+    assert got["algo_kwargs.gamma"] == pytest.approx(packaged["algo_kwargs"]["gamma"], rel=1e-12)
+    assert got["policy_kwargs.net_arch"] == "x".join(str(w) for w in packaged["policy_kwargs"]["net_arch"])
+    default = inspect.signature(PegInHoleEnv).parameters["success_bonus"].default
+    assert "success_bonus" not in packaged["env_kwargs"] and got["env_kwargs.success_bonus"] == pytest.approx(default, rel=1e-12)
+    # every residual space holds the residual's range; scratch's never the residual's (it has no controller)
+    for key in ("joint_hard", "cartesian_hard", "peg_hard", "visual_hard"):
+        assert "env_kwargs.residual_scale" in residual_space(key)
+    # a packaged value outside the space is not enqueued (the tiny user config's 16x16 network is no choice)
+    assert "policy_kwargs.net_arch" not in packaged_params(config(tmp_path), ENVS["joint_hard"], residual_space("joint_hard"))
+    assert packaged_params(config(tmp_path), ENVS["joint_hard"], residual_space("joint_hard"))["env_kwargs.residual_scale"] == pytest.approx(0.2)
 
 
 def test_a_tiny_leaderboard_end_to_end_and_resumed(tmp_path, capsys):
@@ -106,6 +131,14 @@ def test_a_tiny_leaderboard_end_to_end_and_resumed(tmp_path, capsys):
     assert scratch["controller"] is None and scratch["seed"] == 0
     trial = json.load(open(os.path.join(out, "scratch_tune", "best.json")))
     assert trial["trials"] == 1 and trial["seeds"] == [0]
+    # The residual's study: its first trial is the packaged configuration (the values inside its space), and the
+    # residual's runs train with the configuration it chose, on the tuned gains.
+    study = json.load(open(os.path.join(out, "residual_tune", "best.json")))
+    first = study["trials_table"][0]
+    assert first["packaged"] and study["packaged_objective"] == pytest.approx(first["objective"], rel=1e-12)
+    packaged = packaged_params(cfg, ENVS["joint_hard"], residual_space("joint_hard"))  # the tiny config's 16x16: not a choice
+    assert {k: first["params"][k] for k in packaged} == packaged and set(first["params"]) == set(residual_space("joint_hard"))
+    assert run["env_kwargs"]["residual_scale"] == pytest.approx(study["params"]["env_kwargs.residual_scale"], rel=1e-12)
     # the learner rows are the means of the runs' benchmark episodes
     bench = json.load(open(os.path.join(out, "residual", "s0", "benchmark.json")))
     assert rows["residual"]["mean"] == pytest.approx(np.median([e["rms_error"] for e in bench["episodes"]]), rel=1e-12)
@@ -115,9 +148,20 @@ def test_a_tiny_leaderboard_end_to_end_and_resumed(tmp_path, capsys):
     capsys.readouterr()
     again = leaderboard(cfg, echo=print)
     printed = capsys.readouterr().out
-    assert "tune: done" in printed and "scratch_tune: done" in printed
+    assert "tune: done" in printed and "scratch_tune: done" in printed and "residual_tune: done" in printed
     assert os.path.getmtime(os.path.join(out, "residual", "s0", "model.zip")) == stamp
     assert [r["mean"] for r in again["rows"]] == pytest.approx([r["mean"] for r in result["rows"]], rel=1e-12)
+    # Runs of the packaged configuration kept as residual_packaged/ are a row of their own, with their own verdict.
+    import shutil
+
+    from agents.leaderboard_report import report
+
+    shutil.copytree(os.path.join(out, "residual"), os.path.join(out, "residual_packaged"))
+    kept = report(out)
+    both = {r["policy"]: r for r in kept["rows"]}
+    assert both["residual_packaged"]["mean"] == pytest.approx(both["residual"]["mean"], rel=1e-12)
+    assert any(v.startswith("Residual with the packaged config against") for v in kept["verdicts"])
+    assert "residual_packaged" in kept["curves"]
     with pytest.raises(ValueError, match="set up otherwise"):
         leaderboard(config(tmp_path, timesteps=300), echo=print)
 
