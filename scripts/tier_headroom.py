@@ -3,13 +3,16 @@ with `--gains`, the tuned baseline on the tier beside its default gains.
 
     python scripts/tier_headroom.py --env joint --tier hard --seeds 0-4       # tuning seeds: to set the tier's severity
     python scripts/tier_headroom.py --env joint --tier hard --seeds 100-102   # evaluation seeds: the figure quoted
+    python scripts/tier_headroom.py --env joint --seeds 0-5 --controllers adaptive --runs tier,tuned --causes \\
+        --gains runs/leaderboard/joint_hard/tune/gains.json   # which cause makes the error: each of the tier's kwargs alone
     python scripts/tier_headroom.py --env visual --seeds 100-199 --controllers ibvs_mean --runs tier,tuned \\
         --gains runs/tune/visual_hard_ibvs_mean/gains.json --workers 2 --out docs/results/tiers/visual_eval.json
 
 The tier's kwargs come from its row of the env table (robot_envs.core.env_table.register_tier), the metric from the
 env's row (a tracking error: its mean over seeds; a success rate: the % of seeds, with its 95 % Wilson interval and
 the mean second metric). `--gains` takes gains.json files of `robot-envs tune` (each names its controller): that
-controller's row gets a `<tier>_tuned` column. A line per controller as it ends; `--out` keeps every episode.
+controller's row gets a `<tier>_tuned` column. `--causes`: also a `cause:<kwarg>` column per kwarg of the tier, that kwarg
+alone on the default env (with the tuned gains where --gains has the controller's): where the headroom comes from. A line per controller as it ends; `--out` keeps every episode.
 """
 
 from __future__ import annotations
@@ -38,9 +41,9 @@ def _episode(job):
     from robot_envs.core.env_table import ENVS
     from robot_envs.tools.tune import run_episode
 
-    key, controller, gains, seed = job
+    key, controller, gains, seed, *extra = job
     spec = ENVS[key]
-    return run_episode(spec, controller, gains, dict(spec.kwargs), seed)[0]
+    return run_episode(spec, controller, gains, {**spec.kwargs, **(extra[0] if extra else {})}, seed)[0]
 
 
 def _summary(base, episodes: list[dict]) -> dict:
@@ -70,6 +73,7 @@ def main(argv=None) -> int:
     parser.add_argument("--gains", action="append", default=[], help="a gains.json of robot-envs tune (repeatable)")
     parser.add_argument("--runs", default="default,tier,tuned", help="which of default (the default env), tier "
                         "(the tier, default gains) and tuned (the tier, --gains) to run (default: all)")
+    parser.add_argument("--causes", action="store_true", help="also each of the tier's kwargs alone on the default env")
     parser.add_argument("--workers", type=int, default=1, help="episodes in parallel (processes)")
     parser.add_argument("--out", help="a JSON file for the figures")
     args = parser.parse_args(argv)
@@ -90,9 +94,11 @@ def main(argv=None) -> int:
     with ProcessPoolExecutor(args.workers) as pool:
         for name in controllers:
             row = {"controller": name}
-            extra = [(f"{args.tier}_tuned", tier.key, tuned[name])] if name in tuned and "tuned" in which else []
-            for label, key, gains in runs + extra:
-                episodes = list(pool.map(_episode, [(key, name, gains, seed) for seed in args.seeds]))
+            extra = [(f"{args.tier}_tuned", tier.key, tuned[name], {})] if name in tuned and "tuned" in which else []
+            if args.causes:
+                extra += [(f"cause:{k}", base.key, tuned.get(name, {}), {k: v}) for k, v in tier.kwargs.items()]
+            for label, key, gains, kwargs in [(*r, {}) for r in runs] + extra:
+                episodes = list(pool.map(_episode, [(key, name, gains, seed, kwargs) for seed in args.seeds]))
                 row[label] = _summary(base, episodes)
                 row[f"{label}_gains"] = gains
                 row[f"{label}_episodes"] = [{"seed": s, **e} for s, e in zip(args.seeds, episodes)]
