@@ -139,7 +139,7 @@ def finish(fig, caption: str, ncol: int = 5) -> None:
     covers all that is drawn), with `caption` above it; panels laid out below."""
     handles: dict[str, object] = {}
     for ax in fig.axes:
-        for artist in list(ax.get_lines()) + list(ax.patches):
+        for artist in list(ax.get_lines()) + list(ax.patches) + list(ax.collections):
             label = artist.get_label()
             if not label.startswith("_"):
                 handles.setdefault(label, artist)
