@@ -72,29 +72,70 @@ def test_bound_check_holds_under_a_few_ulps_either_way():
     assert not _at_most(bound + 1e-9, bound)
 
 
-def test_robust_constant_inertia_estimate_meets_the_notes_condition(plant):
-    """B̂ = 2/(B_M + B_m) I gives ‖I − B⁻¹B̂‖ ≤ (B_M − B_m)/(B_M + B_m) < 1 wherever B_m ≤ eig B⁻¹ ≤ B_M: checked
-    for the payloads 0, 1.5 and 3 kg the bounds cover, at postures of the evaluation references (not sized on)."""
+@pytest.fixture(scope="module")
+def constant_estimate(plant):
+    """The robust law with B̂ = 2/(B_M + B_m) I, and B⁻¹ of the Panda loaded with 0, 1.5 and 3 kg (the payloads the
+    bounds cover) at postures of the evaluation references (not sized on)."""
     from robot_envs.core.seeds import EVALUATION_SEEDS
 
     model = plant.model
     ctrl = baselines.make("robust", model, DT, inertia_estimate="constant")
-    low, high = ctrl.inverse_inertia_bounds
-    assert 0 < low < high
-    assert ctrl.b_hat == pytest.approx(2.0 / (low + high), rel=1e-15)
-    bound = (high - low) / (high + low)
-    # α is computed by another expression than `bound`: equal in exact arithmetic, a few ulps apart on some CPUs
-    assert _at_most(ctrl.alpha, bound) and bound < 1.0
     postures = G.reference_postures(model, seeds=EVALUATION_SEEDS, samples=21)
+    inverses = []
     for payload in (0.0, 1.5, 3.0):
         loaded = model.perturbed(payload_mass=payload)
         for q in postures:
             b_inv = np.linalg.inv(loaded.inertia_matrix(q))
             eig = np.linalg.eigvalsh(b_inv)
-            # the bounds were taken on other postures: allow them a 5 % miss and check the norm where they hold
-            assert low * 0.95 <= eig.min() and eig.max() <= high * 1.05, (payload, eig.min(), eig.max(), low, high)
-            if low <= eig.min() and eig.max() <= high:
-                assert np.linalg.norm(np.eye(model.nq) - b_inv * ctrl.b_hat, 2) <= bound + 1e-12
+            inverses.append((payload, b_inv, eig.min(), eig.max()))
+    return ctrl, inverses
+
+
+def _check_notes_condition(alpha, bound, b_hat, low, high, inverses):
+    """α ≤ (B_M − B_m)/(B_M + B_m) < 1, and ‖I − B⁻¹B̂‖ ≤ that bound wherever B_m ≤ eig B⁻¹ ≤ B_M (the bounds were
+    taken on other postures: they may miss by 5 %)."""
+    # α is computed by another expression than `bound`: equal in exact arithmetic, a few ulps apart on some CPUs
+    assert _at_most(alpha, bound) and bound < 1.0, (alpha, bound)
+    n = inverses[0][1].shape[0]
+    for payload, b_inv, eig_min, eig_max in inverses:
+        assert low * 0.95 <= eig_min and eig_max <= high * 1.05, (payload, eig_min, eig_max, low, high)
+        if low <= eig_min and eig_max <= high:
+            assert np.linalg.norm(np.eye(n) - b_inv * b_hat, 2) <= bound + 1e-12, (payload, b_hat, bound)
+
+
+def test_robust_constant_inertia_estimate_meets_the_notes_condition(constant_estimate):
+    """B̂ = 2/(B_M + B_m) I gives ‖I − B⁻¹B̂‖ ≤ (B_M − B_m)/(B_M + B_m) < 1 wherever B_m ≤ eig B⁻¹ ≤ B_M: checked
+    for the payloads 0, 1.5 and 3 kg the bounds cover, at postures of the evaluation references (not sized on)."""
+    ctrl, inverses = constant_estimate
+    low, high = ctrl.inverse_inertia_bounds
+    assert 0 < low < high
+    assert ctrl.b_hat == pytest.approx(2.0 / (low + high), rel=1e-15)
+    bound = (high - low) / (high + low)
+    assert sum(low <= lo and hi <= high for *_, lo, hi in inverses) > len(inverses) // 2  # the norm check runs
+    _check_notes_condition(ctrl.alpha, bound, ctrl.b_hat, low, high, inverses)
+
+
+def _moved(x: float, ulps: int) -> float:
+    """x moved by `ulps` units in the last place (np.nextafter, one ulp at a time; negative: down)."""
+    for _ in range(abs(ulps)):
+        x = float(np.nextafter(x, np.inf if ulps > 0 else -np.inf))
+    return x
+
+
+def test_the_notes_condition_check_keeps_its_verdict_with_its_computed_values_moved_a_few_ulps(constant_estimate):
+    """The check above with α, its bound and B̂ each moved by up to ±4 ulps, in every combination of directions
+    (α up and the bound down is the one another machine's rounding can give): the same verdict, pass; and it
+    still fails α a real 1e-9 above its bound."""
+    ctrl, inverses = constant_estimate
+    low, high = ctrl.inverse_inertia_bounds
+    bound = (high - low) / (high + low)
+    for d_alpha in (-4, 0, 4):
+        for d_bound in (-4, 0, 4):
+            for d_b_hat in (-4, 0, 4):
+                _check_notes_condition(_moved(ctrl.alpha, d_alpha), _moved(bound, d_bound), _moved(ctrl.b_hat, d_b_hat),
+                                       low, high, inverses)
+    with pytest.raises(AssertionError):
+        _check_notes_condition(bound + 1e-9, bound, ctrl.b_hat, low, high, inverses)
 
 
 @pytest.mark.parametrize("robot,inertia_estimate", [("panda", "model"), ("panda", "constant"), ("panda_pybullet_data", "model")])
