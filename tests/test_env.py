@@ -107,12 +107,12 @@ def test_episode_starts_on_reference(make_env, trajectory):
         q, qd = u.robot.state()
         np.testing.assert_allclose(q, u._ref_q[0], rtol=0, atol=1e-12)
         np.testing.assert_allclose(qd, u._ref_qd[0], rtol=0, atol=1e-12)
+        # The reference at t = 0 sampled again here (a 1-element array, not the env's whole time grid): equal up to the
+        # float32 rounding of the observation (one float32 ulp, 2⁻²³ relative), not bit for bit.
         q_ref0, qd_ref0, qdd_ref0 = (x[0] for x in u.trajectory.sample(np.array([0.0])))
-        np.testing.assert_array_equal(obs[:N], q_ref0.astype(np.float32))
-        np.testing.assert_array_equal(obs[N:2 * N], qd_ref0.astype(np.float32))
-        np.testing.assert_array_equal(obs[2 * N:3 * N], q_ref0.astype(np.float32))
-        np.testing.assert_array_equal(obs[3 * N:4 * N], qd_ref0.astype(np.float32))
-        np.testing.assert_array_equal(obs[4 * N:5 * N], qdd_ref0.astype(np.float32))
+        for block, want in ((obs[:N], q_ref0), (obs[N:2 * N], qd_ref0), (obs[2 * N:3 * N], q_ref0),
+                            (obs[3 * N:4 * N], qd_ref0), (obs[4 * N:5 * N], qdd_ref0)):
+            np.testing.assert_allclose(block, want, rtol=2.0**-23, atol=1e-30)
         assert np.abs(obs[5 * N:]).max() <= 1e-6
 
 
