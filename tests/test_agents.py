@@ -103,6 +103,7 @@ def test_residual_warm_up_is_the_policy_not_uniform(tmp_path, algo):
     assert actions.std() == pytest.approx(0.05, rel=0.15) and np.abs(actions).max() < 0.35
 
 
+@pytest.mark.bars
 def test_actor_warm_up_holds_the_actor_and_the_entropy_coefficient_while_the_critic_learns(tmp_path):
     """actor_warmup_steps: the actor's and SAC's α's learning rates are 0 for that many gradient steps, so the output
     layer stays zero and α stays at its start (1.0); after them both move."""
@@ -148,6 +149,7 @@ def joint_run(tmp_path_factory):
     return out
 
 
+@pytest.mark.bars
 def test_train_writes_the_documented_run_directory(joint_run):
     import agents
 
@@ -209,6 +211,7 @@ def test_evaluate_agent_reports_the_agent_and_its_baseline(joint_run, tmp_path, 
     assert result["improvement"] == pytest.approx(base["rms_error"] / result["summaries"]["agent"]["rms_error"])
 
 
+@pytest.mark.bars
 def test_resume_continues_from_the_latest_state(joint_run, tmp_path):
     import json
     import shutil
@@ -233,6 +236,7 @@ def test_resume_continues_from_the_latest_state(joint_run, tmp_path):
 
 @pytest.mark.parametrize("env, algo, n_envs, timesteps", [("cartesian", "sac", 1, 1000), ("peg", "sac", 1, 1000), ("joint", "td3", 2, 1000),
                                                           ("joint", "ppo", 1, 1024)])
+@pytest.mark.bars
 def test_train_runs_end_to_end_on_every_env(tmp_path, env, algo, n_envs, timesteps, capsys):
     import agents
     from robot_envs.tools.cli import main
@@ -345,6 +349,7 @@ def test_residual_sac_lowers_the_payload_tracking_error_on_unseen_seeds(tmp_path
     assert result["improvement"] >= 2.0, result["improvement"]
 
 
+@pytest.mark.bars
 def test_compare_tables_baseline_residual_and_scratch_over_training_seeds(tmp_path, capsys):
     import json
 
@@ -366,6 +371,7 @@ def test_compare_tables_baseline_residual_and_scratch_over_training_seeds(tmp_pa
     assert (out / "residual" / "s1" / "model.zip").is_file() and (out / "scratch" / "s0" / "eval.csv").is_file()
 
 
+@pytest.mark.bars
 def test_agent_metrics_are_the_baseline_evaluations_own():
     """A zero-residual episode scored by agents.evaluation gives what `robot-envs evaluate` reports for that
     episode: JointTracking's payload case (RMS over the last half), PegInHole's c0.5_noise_rigid case."""
@@ -401,6 +407,7 @@ def test_compare_second_metric_is_the_mean_over_runs_of_each_runs_mean():
     assert add_second_metric([{"variant": "baseline"}], {}, [], "joint") == [{"variant": "baseline"}]
 
 
+@pytest.mark.bars
 def test_compare_variants_residual_alone_and_bad_variants(tmp_path):
     """--variants residual trains the residual runs only (no scratch directory, no scratch row); a set without the
     residual, or an unknown name, raises naming the valid ones."""

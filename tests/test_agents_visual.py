@@ -159,6 +159,7 @@ def image_run(tmp_path_factory):
     return d / "run", time.perf_counter() - start
 
 
+@pytest.mark.bars
 def test_short_box_training_run(box_run):
     """1.5k steps on the free camera: the run directory, the visual metric in eval.csv, the residual trained."""
     run, _ = box_run
@@ -174,6 +175,7 @@ def test_short_box_training_run(box_run):
     # benchmark's (scripts/train_throughput.py), and .ci/run's total its budget.
 
 
+@pytest.mark.bars
 def test_short_image_training_run(image_run):
     """1k steps with obs_image=True: MultiInputPolicy, VecNormalize on "state" only (the uint8 image unscaled),
     the image block of the config applied."""

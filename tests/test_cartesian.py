@@ -169,6 +169,7 @@ def test_six_joint_arm_has_no_redundancy_to_use():
 
 # -- the issue's bars -------------------------------------------------------------------------------------
 @pytest.mark.parametrize("controller, position_bound", [("clik_pinv", 1e-5), ("osc_inverse_dynamics", 5e-5)])
+@pytest.mark.bars
 def test_default_circle_accuracy_after_the_first_lap(make_env, controller, position_bound):
     """The issue's bar is 1 mm / 0.01 rad; the bounds are near the measured 2.1e-6 m (clik_pinv: the task loop
     closed on the measured pose) and 2.0e-5 m (osc_inverse_dynamics)."""
@@ -183,6 +184,7 @@ def test_default_circle_accuracy_after_the_first_lap(make_env, controller, posit
 
 @pytest.mark.parametrize("controller", ["clik_pinv", "clik_dls"])
 @pytest.mark.parametrize("seed, cycles", [(0, 2)] + [(s, 1) for s in EVALUATION_SEEDS])
+@pytest.mark.bars
 def test_clik_reference_does_not_wind_up_against_the_obstacle(make_env, controller, seed, cycles):
     """Blocked by the sphere, the unbounded q_r integrated the measured task error: on seed 0 (2 laps) it ran
     1.36 rad ahead of q with the torque at the limits and the joints at 2.8× their speed limits. Held within
@@ -195,6 +197,7 @@ def test_clik_reference_does_not_wind_up_against_the_obstacle(make_env, controll
     assert gap <= 0.1 and speed <= 1.0, (gap, speed)
 
 
+@pytest.mark.bars
 def test_pseudo_inverse_is_not_repeatable_and_augmented_is(make_env):
     """Cyclic drift ‖q(kT) − q((k−1)T)‖ over 3 laps (the README's 10-lap figure comes from `robot-envs evaluate`)."""
     drift = {}
@@ -205,6 +208,7 @@ def test_pseudo_inverse_is_not_repeatable_and_augmented_is(make_env):
     assert drift["clik_augmented"] <= 1e-6 and drift["clik_pinv"] >= 1e-3, drift
 
 
+@pytest.mark.bars
 def test_null_space_manipulability_raises_the_minimum(make_env):
     """The README's elbow_out figures: per evaluation seed, the path's min manipulability with the projected
     gradient over clik_pinv's; ≥ 1.2× on the mean, and a raise on every seed (the gradient is local: measured
@@ -217,6 +221,7 @@ def test_null_space_manipulability_raises_the_minimum(make_env):
     assert np.mean(ratios) >= 1.2 and min(ratios) >= 1.1, ratios
 
 
+@pytest.mark.bars
 def test_null_space_joint_limits_raises_the_minimum_margin(make_env):
     m = {name: series(run(make_env(ENV_ID, controller=name, controller_kwargs=kw, initial_arm_angle=1.0)), "joint_limit_margin").min()
          for name, kw in (("clik_pinv", None), ("clik_nullspace", {"objective": "joint_limits"}))}
@@ -224,6 +229,7 @@ def test_null_space_joint_limits_raises_the_minimum_margin(make_env):
 
 
 @pytest.mark.parametrize("seed", EVALUATION_SEEDS)
+@pytest.mark.bars
 def test_obstacle_rule_puts_the_sphere_in_the_pinv_elbows_way_and_null_space_avoids_it(make_env, seed):
     """clik_pinv's contacts over one lap are in the windup test above; here: clear at the start, and the
     obstacle objective avoids the sphere for the evaluation case's 3 laps (no contact step) at 2.1e-6 m RMS."""
@@ -234,6 +240,7 @@ def test_obstacle_rule_puts_the_sphere_in_the_pinv_elbows_way_and_null_space_avo
     assert rms(series(avoid, "position_error")[LAP_STEPS:]) <= 1e-5
 
 
+@pytest.mark.bars
 def test_osc_pd_gravity_regulates_and_comes_to_rest_within_5_s(make_env):
     env = make_env(ENV_ID, controller="osc_pd_gravity", radius=0.0, frequency=1 / 6, cycles=1)
     infos = run(env, options={"initial_offset": [0.05, -0.05, 0.05, 0.1, 0.0, 0.0]})
@@ -244,6 +251,7 @@ def test_osc_pd_gravity_regulates_and_comes_to_rest_within_5_s(make_env):
     assert ok[-1] and settled <= 5.0, settled
 
 
+@pytest.mark.bars
 def test_leaving_the_workspace_dls_stays_bounded_and_pinv_fails(make_env):
     with pytest.warns(UserWarning, match="no reachable placement"):
         dls = run(make_env(ENV_ID, controller="clik_dls", **OUT_OF_REACH))
@@ -261,6 +269,7 @@ def test_leaving_the_workspace_dls_stays_bounded_and_pinv_fails(make_env):
     assert np.abs(series(pinv, "qd")).max() >= 4 * limit
 
 
+@pytest.mark.bars
 def test_feedback_free_acceleration_feedforward_tames_encoder_noise(make_env):
     """Differentiating K x̃ amplifies encoder noise by K/dt; differentiate_feedback=False leaves it out."""
     out = {}

@@ -14,6 +14,7 @@ import pytest
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
+@pytest.mark.bars
 def test_evaluate_writes_outputs_and_never_loads_torch(tmp_path):
     code = (
         "import sys; from robot_envs.tools.cli import main; "
@@ -129,16 +130,48 @@ def test_gains_command_prints_every_controller(capsys):
         assert f"- {name}:" in out
 
 
-def test_ci_runs_the_readme_test_command():
+def _ci_test_command() -> str:
+    """The test command .ci/run reads from the README, read by .ci/run's own extractor."""
     script = open(os.path.join(ROOT, ".ci", "run")).read()
     extract = re.search(r"command_after\(\) \{ (.*); \}", script).group(1)
     out = subprocess.run(["bash", "-c", f"cd {ROOT!r} && command_after() {{ {extract}; }}; command_after test"], capture_output=True, text=True)
-    command = out.stdout.strip()
+    return out.stdout.strip()
+
+
+def test_ci_runs_the_readme_test_command():
+    command = _ci_test_command()
     assert command.startswith("python3 -m venv .venv") and "torch==2.13.0" in command and "pytest" in command
     readme = open(os.path.join(ROOT, "README.md")).read()
     assert command in readme
 
 
+def test_ci_runs_the_default_run_then_every_test_but_the_slow_ones():
+    """The CI command's pytest calls: the first is the inner loop (`python -m pytest`, pyproject's addopts marker
+    expression), and together they select a test exactly when it is not marked slow, whatever other registered
+    markers it carries (each call's -m expression evaluated on every set of the registered markers)."""
+    import itertools
+    import shlex
+    import tomllib
+
+    from _pytest.mark.expression import Expression
+
+    options = tomllib.load(open(os.path.join(ROOT, "pyproject.toml"), "rb"))["tool"]["pytest"]["ini_options"]
+    markers = [m.split(":")[0] for m in options["markers"]]
+    default = shlex.split(options["addopts"])
+    default = default[default.index("-m") + 1]
+    calls = [shlex.split(part) for part in _ci_test_command().split("&&") if "python -m pytest" in part]
+    assert calls and calls[0] == [".venv/bin/python", "-m", "pytest"], calls
+    options_of = [call[call.index("pytest") + 1:] for call in calls]  # pytest's own options, after `python -m pytest`
+    expressions = [Expression.compile(opts[opts.index("-m") + 1] if "-m" in opts else default) for opts in options_of]
+    assert "slow" in markers and len(markers) > 1
+    for k in range(len(markers) + 1):
+        for carried in itertools.combinations(markers, k):
+            selected = [e.evaluate(lambda name, **_: name in carried) for e in expressions]
+            assert any(selected) == ("slow" not in carried), (carried, selected)
+            assert selected[0] == (not carried), f"the default run selects a test marked {carried}: {selected}"
+
+
+@pytest.mark.bars
 def test_robot_envs_does_not_import_baselines_or_agents_until_a_controller_is_named():
     code = (
         "import sys, numpy as np, gymnasium as gym, robot_envs; "
@@ -154,6 +187,7 @@ def test_robot_envs_does_not_import_baselines_or_agents_until_a_controller_is_na
     assert out.returncode == 0, out.stderr
 
 
+@pytest.mark.bars
 def test_cartesian_evaluate_writes_outputs(tmp_path, capsys):
     from robot_envs.tools.cli import main
 
@@ -225,6 +259,7 @@ def test_cartesian_docstring_documents_every_kwarg():
             assert re.search(rf"\b{name}\b", doc), f"CartesianTrackingEnv docstring misses {name}"
 
 
+@pytest.mark.bars
 def test_peg_bench_splits_free_motion_and_contact(tmp_path):
     """Both phases seen; the bare replay (same plant, block, contact settings) ends exactly where the env did."""
     from robot_envs.tools.benchmark import BenchConfig, bench
@@ -246,6 +281,7 @@ def test_peg_bench_splits_free_motion_and_contact(tmp_path):
     assert split["contact_cost_bare"] > 0 and set(result["by_touch"]) == set(split)
 
 
+@pytest.mark.bars
 def test_visual_bench_times_both_features_per_mount_against_the_same_arm_world(tmp_path):
     """The bare replay (the env's main world, the env's torques) ends exactly where the env did; the profile's parts
     are where the features put them; the env's functions are its own again afterwards."""

@@ -187,6 +187,7 @@ SMOKE_RMS = {"pid": 0.06, "pi_cascade": 0.06, "pd_gravity": 0.02, "feedforward":
              "robust": 1e-4, "adaptive": 1e-4}
 
 
+@pytest.mark.bars
 def test_closed_loop_smoke_every_controller_tracks():
     """Short and unmarked: 1 s of every baseline on the Panda stays stable and tracks."""
     seed = EVALUATION_SEEDS[0]
@@ -201,6 +202,7 @@ def test_closed_loop_smoke_every_controller_tracks():
 
 
 @pytest.mark.parametrize("seed", EVALUATION_SEEDS)
+@pytest.mark.bars
 def test_nominal_computed_torque_vs_pd_gravity(seed):
     ct, _, ct_unstable = episode_errors("computed_torque", seed=seed)
     pdg, _, pdg_unstable = episode_errors("pd_gravity", seed=seed)
@@ -210,6 +212,7 @@ def test_nominal_computed_torque_vs_pd_gravity(seed):
 
 
 @pytest.mark.parametrize("seed", EVALUATION_SEEDS)
+@pytest.mark.bars
 def test_payload_adaptive_and_robust_beat_computed_torque(seed):
     window = 250  # the last 5 s of 10 s at 50 Hz
     results = {}
@@ -222,6 +225,7 @@ def test_payload_adaptive_and_robust_beat_computed_torque(seed):
     assert results["robust"] <= ct / 3, f"robust {results['robust']:.3g} vs computed_torque {ct:.3g}"
 
 
+@pytest.mark.bars
 def test_pid_and_cascade_place_the_same_poles_in_closed_loop():
     pid, _, _ = episode_errors("pid", seed=EVALUATION_SEEDS[0])
     cascade, _, _ = episode_errors("pi_cascade", seed=EVALUATION_SEEDS[0])

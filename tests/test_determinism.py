@@ -109,6 +109,7 @@ def test_two_envs_side_by_side_with_the_same_seed_give_the_same_rollout(key, ref
 
 
 @pytest.mark.parametrize("key", list(default_rows()))
+@pytest.mark.bars
 def test_a_rollout_in_a_fresh_process_is_the_same_bit_for_bit(key, reference, tmp_path):
     """The rollout re-run by another Python interpreter (fresh imports, fresh PyBullet, its own hash seed)."""
     out = tmp_path / f"{key}.npz"

@@ -94,7 +94,7 @@ def test_images_exist():
 
 def test_quick_start_commands_follow_their_markers():
     text = read(README)
-    for marker, tail in (("evaluate", "robot-envs evaluate"), ("test", "python -m pytest")):
+    for marker, tail in (("evaluate", "robot-envs evaluate"), ("test", "python -m pytest -m 'bars and not slow'")):
         after = text.split(f"<!-- quickstart:{marker} -->\n", 1)[1]
         command = after.split("\n")[1]
         assert after.startswith("```\n") and command.startswith("python3 -m venv .venv && .venv/bin/pip install torch==2.13.0")
@@ -208,6 +208,7 @@ def test_every_env_kwarg_is_in_its_arguments_table_with_the_signatures_default(e
         assert ast.literal_eval(table[kwarg]) == default, f"{name}({kwarg}=...): table says {table[kwarg]}, signature {default!r}"
 
 
+@pytest.mark.bars
 def test_the_examples_in_the_readme_and_docs_run():
     blocks = [(os.path.relpath(p, ROOT), b) for p in [README] + DOCS for b in re.findall(r"^```python\n(.*?)^```", read(p), flags=re.M | re.S)]
     assert len(blocks) >= 4

@@ -252,6 +252,7 @@ def test_rigid_speed_loop_crosses_over_at_the_designed_omega_cv(tmp_path):
     assert w == pytest.approx(200.0, rel=0.15)
 
 
+@pytest.mark.bars
 def test_rigid_position_loop_crosses_over_at_the_designed_omega_cp(tmp_path):
     w = crossover(tmp_path, "position", (200.0, 20.0), 20.0)
     assert w == pytest.approx(20.0, rel=0.15)
@@ -420,6 +421,7 @@ def test_elastic_model_feedforward_twists_the_motor_reference_by_tau_over_k():
 
 
 @pytest.mark.parametrize("drive", ["rigid", "elastic"])
+@pytest.mark.bars
 def test_feedforward_beats_the_cascade_threefold(drive):
     """The bar on evaluation seed 100, 4 s of the default trajectory: feedforward ≥ 3× better in RMS than pi_cascade
     (measured on the 10 s episodes of seeds 100–102: 62–85× rigid, 20–27× elastic; docs/drive_train.md); the notes'

@@ -77,6 +77,7 @@ def sixth_env():
     unregister_env("hold")
 
 
+@pytest.mark.bars
 def test_a_sixth_env_from_one_module_and_one_row_runs_under_every_command(sixth_env, tmp_path, capsys):
     """evaluate, bench, record and train on the sixth env (a few steps each), with nothing of the package edited."""
     pytest.importorskip("imageio_ffmpeg")

@@ -129,6 +129,7 @@ def _train_killed_after_first_checkpoint(run, config, timesteps: int) -> None:
     assert not (run / "model.zip").exists()
 
 
+@pytest.mark.bars
 def test_a_training_run_killed_mid_run_resumes_from_its_last_checkpoint(tmp_path):
     from robot_envs.tools.cli import main
 
@@ -142,6 +143,7 @@ def test_a_training_run_killed_mid_run_resumes_from_its_last_checkpoint(tmp_path
     assert (run / "model.zip").is_file() and (run / "checkpoints" / "rl_model_450_steps.zip").is_file()
 
 
+@pytest.mark.bars
 def test_compare_continues_a_run_whose_worker_died_and_refuses_a_foreign_one(tmp_path):
     """A compare job finds its run directory holding the same run, cut short: it resumes it rather than failing
     or starting over; a directory holding another configuration's run is refused."""

@@ -19,6 +19,7 @@ def results():
             for c in CONTROLLERS]
 
 
+@pytest.mark.bars
 def test_the_time_figures_hold_at_most_four_curves_a_panel_each_with_its_legend(results):
     import matplotlib.pyplot as plt
     from matplotlib.colors import to_hex

@@ -48,6 +48,7 @@ def task_in_view(env, rgb: np.ndarray, seg: np.ndarray) -> list[str]:
 
 
 @pytest.mark.parametrize("mount", MOUNTS)
+@pytest.mark.bars
 def test_every_mount_frames_the_whole_target(mount):
     env = gym.make("robot_envs/VisualServo-v0", render_mode="rgb_array", mount=mount)
     world = env.unwrapped.world

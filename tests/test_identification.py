@@ -107,6 +107,7 @@ def excitation(panda, base):
     return optimize_excitation(panda, config, base=base), config
 
 
+@pytest.mark.bars
 def test_optimised_excitation_is_better_conditioned_and_inside_the_limits(panda, base, excitation):
     exc, config = excitation
     limits = limits_for(panda, config)
@@ -177,6 +178,7 @@ def assert_recovers(estimator, panda, base, noise_free, tolerance=1e-6):
     assert error <= tolerance, f"validation torque error {error:.3g} N·m"
 
 
+@pytest.mark.bars
 def test_noise_free_ols_recovers_the_base_parameters_and_predicts_torques(panda, base, noise_free):
     assert_recovers(lambda w, t: ident.ols(w, t, N).values, panda, base, noise_free)
 
@@ -201,6 +203,7 @@ def test_a_broken_estimator_fails_the_recovery_check(panda, base, noise_free, br
         assert_recovers(estimator, panda, base, noise_free)
 
 
+@pytest.mark.bars
 def test_noise_free_physically_consistent_estimate(panda, base, noise_free):
     """The LMI estimate fits as well, and every body's pseudo-inertia is positive definite."""
     rec, _, truth, _ = noise_free
@@ -229,6 +232,7 @@ def test_the_simulator_acceleration_is_exact(noise_free):
         assert np.allclose(plant_model.inverse_dynamics(rec.q[k], rec.qd[k], rec.qdd[k]), rec.tau[k], atol=1e-8)
 
 
+@pytest.mark.bars
 def test_filtered_derivatives_need_the_integrator_offset(panda, base, noise_free):
     """Noise-free q through the filter and central differences: with q̇ moved back half a step (PyBullet's q_{k+1} =
     q_k + dt·q̇_{k+1}) the validation torques match the plant's within 5e-4 N·m RMS, 5× closer than without the
@@ -259,6 +263,7 @@ def noisy(panda, excitation):
         return rec, rec_v, plant.plant_model
 
 
+@pytest.mark.bars
 def test_noisy_wls_predicts_validation_torques_and_the_payload(panda, base, noisy):
     """With noisy encoders and torques, filtered derivatives: validation RMS error ≤ 5 % of the measured torque's RMS
     on joints 1–6, and the load's mass within 5 % (the issue's bars), on a short run. Joint 7's torque (RMS ≈ 0.02
@@ -348,6 +353,7 @@ def test_pseudo_inertia_positive_for_real_bodies_and_not_for_impossible_ones(pan
     assert np.linalg.eigvalsh(ident.pseudo_inertia(np.r_[-1.0, 0, 0, 0, 0.1, 0, 0.1, 0, 0, 0.1]))[0] < 0
 
 
+@pytest.mark.bars
 def test_consistent_estimate_stays_physical_where_ols_does_not(panda, base):
     """Heavy torque noise on few samples: the completed OLS π has some body with an indefinite pseudo-inertia; the
     LMI estimate none, and it fits the data about as well."""
@@ -394,6 +400,7 @@ def model_file(tmp_path_factory):
     return out
 
 
+@pytest.mark.bars
 def test_cli_writes_the_model_the_plot_and_reports(model_file, capsys):
     data = json.loads(model_file.read_text())
     assert data["format"] == "robot_envs.identified/1" and data["robot"] == "panda"
@@ -408,6 +415,7 @@ def test_cli_writes_the_model_the_plot_and_reports(model_file, capsys):
     assert png.exists() and png.stat().st_size > 20_000
 
 
+@pytest.mark.bars
 def test_cli_progress_is_one_line_per_item_off_a_terminal(tmp_path):
     out = tmp_path / "m.json"
     proc = subprocess.run([sys.executable, "-m", "robot_envs.tools.identify", "--duration", "2", "--validation-duration", "1",
@@ -454,6 +462,7 @@ def test_identified_model_reproduces_the_plant_and_feeds_the_controllers(model_f
         controller_model("identified", model)
 
 
+@pytest.mark.bars
 def test_computed_torque_on_the_identified_model_tracks_like_the_true_model(model_file):
     """JointTracking-v0, 2 kg unknown load, seed 100: the identified model's computed torque within 2× of the error
     with the plant's own model, and well under the nominal model's."""
@@ -505,6 +514,7 @@ def test_add_parser_mounts_identify_on_a_cli():
     assert args.func is identify.run and args.payload_mass == 2.0 and args.out == "m.json" and args.estimator == "consistent"
 
 
+@pytest.mark.bars
 def test_friction_columns_recover_viscous_and_coulomb_friction(panda, excitation):
     """A plant with F_v = 0.5 N·m·s/rad and F_c = 0.3 N·m on every joint, noise-free: with the friction columns (and the
     equations of joints slower than 0.05 rad/s left out: the plant's Coulomb friction is a motor that sticks near

@@ -99,6 +99,7 @@ def repeated(setup):
     return recordings, truth
 
 
+@pytest.mark.bars
 def test_periodic_residuals_match_the_model_free_noise_and_a_lag_breaks_them(setup, repeated):
     """The residual std of the periodic fit equals the scatter between the periods (the model explains all but the
     noise: the ratio pooled over the joints within 20 %, each from ~20 degrees of freedom at 2 periods); τ lagging q by
@@ -115,6 +116,7 @@ def test_periodic_residuals_match_the_model_free_noise_and_a_lag_breaks_them(set
     assert np.all(est_bad.residual_std[:4] > 2 * bad.noise_std[:4]), est_bad.residual_std / bad.noise_std
 
 
+@pytest.mark.bars
 def test_predicted_std_matches_the_scatter_over_noise_seeds(setup, repeated):
     """Over 12 noise seeds, the std of each base parameter's estimate against the std WLS predicts from one experiment:
     median ratio within [0.7, 1.4] for the periodic processing at 2H + 1 points per period (white rows: the textbook
@@ -171,6 +173,7 @@ def test_the_noisy_bar_at_the_documented_command(tmp_path):
     assert data["excitation"]["optimizer"].endswith("Optimization terminated successfully")
 
 
+@pytest.mark.bars
 def test_the_default_excitation_design_converges():
     """The CLI's excitation on the Panda (5 harmonics of 0.2 Hz, seed 100): SLSQP ends on its tolerance, not its
     iteration limit, and cond(W_b) is over 20× below its random feasible start's."""

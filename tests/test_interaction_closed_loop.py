@@ -83,6 +83,7 @@ def test_impedance_gives_way_to_a_force_step_by_f_over_k_at_sqrt_k_over_m():
 
 
 @pytest.mark.parametrize("name, settle", [("force_explicit", 0.2), ("force_implicit", 0.5), ("hybrid", 0.05)])
+@pytest.mark.bars
 def test_force_laws_press_a_box_at_10_newtons(name, settle):
     """Σ = z, γ_d = −10 N (pressing down) from first contact: the box's contact force settles within ±0.5 N of 10 N
     (measured settling: explicit 0.13 s, implicit 0.38 s, hybrid 0.005 s — its γ_d feed-forward) and holds it

@@ -75,6 +75,7 @@ def test_scratch_search_reaches_the_config_entry(tmp_path):
     assert (first, second) == (10, 11) and _trial_seed(where, "aaaa") == 10
 
 
+@pytest.mark.bars
 def test_a_tiny_leaderboard_end_to_end_and_resumed(tmp_path, capsys):
     cfg = config(tmp_path)
     result = leaderboard(cfg, echo=print)

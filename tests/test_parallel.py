@@ -57,6 +57,7 @@ def _episodes(path) -> list[dict]:
         return [{k: v for k, v in row.items() if not k.startswith("seconds")} for row in csv.DictReader(f)]
 
 
+@pytest.mark.bars
 def test_ray_backend_gives_the_local_backends_table(tmp_path):
     """A tiny JointTracking grid (2 controllers × 2 cases × 2 seeds, 0.5 s episodes) in this process and as Ray
     tasks on a local Ray instance: the same rows (every metric and its interval), the same episodes, exactly."""

@@ -13,6 +13,9 @@ from robot_envs.core.seeds import PEG_EVALUATION_SEEDS
 from robot_envs.core.urdf import FT_JOINT, PEG_LINK
 from robot_envs.envs.peg_in_hole import PegInHoleEnv
 
+#: Every test here is a closed-loop bar: left out of the default run, run by CI after it.
+pytestmark = pytest.mark.bars
+
 
 def _episode(env, seed, options=None):
     """Run zero-action steps to the end; (last info, every info)."""

@@ -238,6 +238,7 @@ def test_grasp_noise_moves_the_plants_peg_and_not_the_controllers():
         e.close()
 
 
+@pytest.mark.bars
 def test_the_iiwa_inserts_with_the_peg_on_its_flange():
     """The iiwa's end-effector frame lies 4.6 cm inside its flange (RobotSpec.tool_mount): the peg sits on the flange's
     face, so the whole peg is out and the arm inserts (at the frame itself, link 7 hit the block 14 mm deep)."""

@@ -33,6 +33,7 @@ def test_module_imports_neither_matplotlib_nor_torch():
     assert out.returncode == 0, out.stderr
 
 
+@pytest.mark.bars
 def test_tiny_grid_runs_end_to_end_through_the_cli_and_writes_consistent_outputs(tmp_path, capsys):
     from robot_envs.tools.cli import main
 

@@ -41,6 +41,7 @@ def _run(env, seed, steps):
     return truth, gammas
 
 
+@pytest.mark.bars
 def test_compensated_reading_is_the_contact_wrench_in_motion_and_in_contact():
     """An ideal sensor (no noise, no filter) on an insertion with the default estimate error (descent, spiral
     search on the chamfer, insertion): the driver's γ — the joint's reaction minus the peg's load predicted by the

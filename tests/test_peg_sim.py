@@ -322,6 +322,7 @@ def insertion():
     return _insertion(PEG_WORLD)
 
 
+@pytest.mark.bars
 def test_peg_world_keeps_penetration_within_a_fifth_of_a_tenth_mm_clearance(insertion):
     """With PEG_WORLD the peg sinks into the block by at most (measured): 1.0e-6 m at touch, 1.1e-6 m pressing
     50 N, 1.8e-6 m sliding into the hole, 2.9e-6 m wedged, 1.5e-6 m jammed — all under 2e-5 m, 20 % of 0.1 mm.

@@ -82,6 +82,7 @@ def test_twist_turns_the_peg_by_the_offset_until_insert_frees_its_yaw(contact_de
     np.testing.assert_allclose(legacy[-1][1], peg_down_rotation(YAW + 0.01), atol=1e-12)
 
 
+@pytest.mark.bars
 def test_twist_in_the_env_turns_the_real_peg_before_contact():
     """In PyBullet: after the approach, the true tip's yaw differs from the true hole's by ≈ yaw_offset (exact estimate),
     and by ≈ 0 under the legacy strategy."""

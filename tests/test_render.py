@@ -111,6 +111,7 @@ def test_markers_follow_the_task(frame):
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.bars
 def test_rendering_leaves_the_physics_bit_for_bit(case):
     """A whole (short) episode rendered at every step equals the unrendered one exactly; a second reset too."""
     env_id, kwargs, _ = CASES[case]
@@ -214,6 +215,7 @@ def test_ur5_hint_is_the_readme_install_command(monkeypatch):
         assert command in f.read()
 
 
+@pytest.mark.bars
 def test_peg_frame_shows_the_peg_in_the_hole_of_the_block():
     """Inserted (seed 100, zero residual): the peg and the block's top are in the frame, large; the peg is not
     hidden by markers; pixels of the hole's mouth around the peg show the block."""
@@ -247,6 +249,7 @@ def test_peg_frame_shows_the_peg_in_the_hole_of_the_block():
 
 
 @pytest.mark.parametrize("env_id", [JOINT, CARTESIAN, "robot_envs/PegInHole-v0"])
+@pytest.mark.bars
 def test_the_floor_drawn_from_its_cache_gives_the_direct_frame(env_id):
     """From the second frame of a camera on, render() composites the floor's cached image under the rest of the
     scene (World.render): pixel for pixel the frame one getCameraImage of every body gives, at every step; and the

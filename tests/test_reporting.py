@@ -25,6 +25,7 @@ def _run(code: str, **env) -> subprocess.CompletedProcess:
 
 # --- progress -----------------------------------------------------------------------------------------------
 
+@pytest.mark.bars
 def test_evaluate_off_a_terminal_prints_one_progress_line_per_group_before_the_table(tmp_path):
     code = ("import sys; from robot_envs.tools.cli import main; "
             "main(['evaluate', '--env', 'joint', '--controllers', 'pd_gravity,computed_torque', '--robots', 'panda', "
@@ -123,6 +124,7 @@ def _legend_texts(fig) -> set[str]:
     return {t.get_text() for legend in legends for t in legend.get_texts()}
 
 
+@pytest.mark.bars
 def test_every_line_drawn_is_in_the_legend_and_every_controller_keeps_its_style(joint_results, cartesian_results):
     import matplotlib.pyplot as plt
     from matplotlib.colors import to_hex

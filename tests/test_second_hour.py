@@ -3,6 +3,7 @@ and figures of `evaluate --agent`, the replay buffer, recording agents, the plai
 
 from __future__ import annotations
 
+import pytest
 import yaml
 
 SHORT = {"joint": {"episode_seconds": 1.0}}
@@ -20,6 +21,7 @@ def tiny_config(path, env: str = "joint", **entry) -> str:
 
 # -- 1. train warns when the baseline leaves no room -------------------------------------------------------------------
 
+@pytest.mark.bars
 def test_train_warns_before_training_when_the_baseline_is_exact(tmp_path, capsys):
     """computed_torque on JointTracking without a payload is exact: the warning, and before the first evaluation."""
     from robot_envs.tools.cli import main
@@ -57,7 +59,6 @@ def test_no_room_check_for_rl_from_scratch(tmp_path):
 
 def test_misspelled_env_keyword_names_the_closest_argument():
     import gymnasium as gym
-    import pytest
 
     import robot_envs  # noqa: F401
     from robot_envs.core.arguments import UnknownArgumentError
@@ -68,6 +69,7 @@ def test_misspelled_env_keyword_names_the_closest_argument():
         gym.make("robot_envs/PegInHole-v0", clearence=2e-4)
 
 
+@pytest.mark.bars
 def test_cli_misspelled_env_kwargs_one_line_and_no_run_directory(tmp_path):
     import subprocess
     import sys
@@ -84,7 +86,6 @@ def test_cli_misspelled_env_kwargs_one_line_and_no_run_directory(tmp_path):
 
 def test_values_in_the_wrong_unit_name_the_argument_and_its_unit():
     import gymnasium as gym
-    import pytest
 
     import robot_envs  # noqa: F401
 
@@ -96,7 +97,6 @@ def test_values_in_the_wrong_unit_name_the_argument_and_its_unit():
 
 def test_controller_none_in_python_as_in_the_cli():
     import gymnasium as gym
-    import pytest
 
     import robot_envs  # noqa: F401
 
@@ -110,7 +110,6 @@ def test_controller_none_in_python_as_in_the_cli():
 
 
 def test_pybullet_data_urdf_path_points_to_the_robot_name():
-    import pytest
 
     from robot_envs.core.robots import robot_spec
 
@@ -142,7 +141,6 @@ import os  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 
-import pytest  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -169,6 +167,7 @@ def _read_until(proc, pattern: bytes, limit: int = 1 << 20) -> bytes:
 
 
 @pytest.mark.parametrize("mode, pattern", [(None, b"episode, "), ("bar", b"episode/s")], ids=["pipe-lines", "forced-bar"])
+@pytest.mark.bars
 def test_evaluate_agent_shows_progress_before_the_episodes_end(tiny_run, tmp_path, mode, pattern):
     """On a pipe with ROBOT_ENVS_PROGRESS unset: lines; forced to bar: tqdm's bar. Either shows before the summary
     table (which comes after the last episode) and while the process still runs."""
@@ -193,6 +192,7 @@ def test_evaluate_agent_shows_progress_before_the_episodes_end(tiny_run, tmp_pat
     assert os.path.isfile(tmp_path / "ev" / "agents" / "run" / "per_seed.png")
 
 
+@pytest.mark.bars
 def test_train_summary_on_stdout_and_learning_curve(tiny_run, tmp_path, capsys):
     """train's summary goes to stdout; learning_curve.png beside eval.csv, an image of the figure's size."""
     import matplotlib.image
@@ -208,6 +208,7 @@ def test_train_summary_on_stdout_and_learning_curve(tiny_run, tmp_path, capsys):
     assert image.shape[:2] == (440, 704)  # 6.4 × 4.0 in at 110 dpi
 
 
+@pytest.mark.bars
 def test_replay_buffer_saved_filled_part_only_and_resume_restores_it(tiny_run, tmp_path):
     """200 transitions of a 5000-slot buffer: the file holds about 200 slots' bytes, not 5000; --resume loads it back
     to 5000 slots with the same 200 transitions, and trains on to 400 steps."""
@@ -237,6 +238,7 @@ def test_replay_buffer_saved_filled_part_only_and_resume_restores_it(tiny_run, t
 
 # -- 5. record an agent ------------------------------------------------------------------------------------------------
 
+@pytest.mark.bars
 def test_record_agent_beside_its_baseline_for_several_episodes(tiny_run, tmp_path, capsys):
     """Two 1 s episodes at 5 fps: frames at t = 0, 0.2, …, 0.8 s (5), then the last state held 0.5 s (1 + round(2.5) = 3),
     per episode; the two panels side by side (2 × 480 px)."""
@@ -252,6 +254,7 @@ def test_record_agent_beside_its_baseline_for_several_episodes(tiny_run, tmp_pat
     assert reader.get_meta_data()["fps"] == 5.0
 
 
+@pytest.mark.bars
 def test_record_seconds_sets_the_video_length(tmp_path):
     pytest.importorskip("imageio.v2")
     from robot_envs.tools.video import RecordConfig, record
@@ -291,6 +294,7 @@ sys.meta_path.insert(0, Blocker())
 '''
 
 
+@pytest.mark.bars
 def test_import_robot_envs_and_every_env_pass_check_env_without_torch():
     """In a process where torch and stable_baselines3 cannot be imported: import robot_envs, every env of the table
     made and passed through Gymnasium's check_env; and no module of either got loaded."""

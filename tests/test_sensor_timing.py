@@ -37,6 +37,7 @@ def test_a_second_read_in_the_same_tick_returns_the_same_reading():
     assert sensor.read(np.ones(2), 1) is first
 
 
+@pytest.mark.bars
 def test_noise_bias_and_drift_statistics():
     """σ_n: the white noise of a constant; σ_b: one offset per episode; σ_d: a random walk of variance σ_d² t."""
     noisy = stream(SensorTiming(noise_std=0.2), np.zeros((20000, 1)))[:, 0]

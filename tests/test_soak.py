@@ -15,6 +15,7 @@ _spec.loader.exec_module(soak)
 
 
 @pytest.mark.parametrize("env", ["joint", "cartesian"])
+@pytest.mark.bars
 def test_resident_memory_is_flat_over_env_steps(env):
     """6000 env steps (10–12 episodes): the RSS slope over the second half is within the bar (10 MiB per 1e6 steps);
     the observation's pin.Quaternion(R) leak (0.16 KiB per step) made it ~16 MiB per 1e5. The first episodes'
@@ -25,6 +26,7 @@ def test_resident_memory_is_flat_over_env_steps(env):
     assert result["slope_mib_per_1e5"] <= soak.BAR_MIB_PER_1E6 / 10, result["rss"]
 
 
+@pytest.mark.bars
 def test_resident_memory_is_flat_over_make_reset_close_cycles():
     """RSS after malloc_trim: the untrimmed RSS of 30 cycles varied from +1.1 to +18.7 MiB between runs (freed heap the
     allocator keeps), which made the test flaky."""

@@ -25,6 +25,7 @@ def study(tmp_path_factory):
     return out, result
 
 
+@pytest.mark.bars
 def test_the_tuned_gains_are_at_least_the_default_on_the_tuning_seeds_and_score_what_they_claim(study):
     """gains.json's objective is the objective of its gains re-run on its seeds (an independent run), and it is not
     below the default's, re-run the same way."""

@@ -11,6 +11,7 @@ from robot_envs.tools import cli
 from robot_envs.tools.video import INSTALL_HINT, RecordConfig, record
 
 
+@pytest.mark.bars
 def test_record_writes_a_playable_mp4(tmp_path):
     imageio = pytest.importorskip("imageio.v2")
     out = str(tmp_path / "new" / "joint.mp4")  # a directory that does not exist yet: record makes it
@@ -64,6 +65,7 @@ def test_every_cli_option_has_help():
     assert all(choice.help for choice in sub._choices_actions)
 
 
+@pytest.mark.bars
 def test_record_peg_ends_on_success(tmp_path):
     pytest.importorskip("imageio.v2")
     out = str(tmp_path / "peg.mp4")
@@ -72,6 +74,7 @@ def test_record_peg_ends_on_success(tmp_path):
     assert result["frames"] == 5 + 11 and result["size"] == (480, 360) and not result["unstable"] and not result["success"]
 
 
+@pytest.mark.bars
 def test_record_visual_shows_the_camera_image_inset_and_rejects_a_mount_elsewhere(tmp_path, capsys):
     """Each frame carries the camera's own image at the top left, ×1.5: the red disc is where the camera sees it
     (the same episode replayed without video), first away from its desired pixel, then moved."""
@@ -105,6 +108,7 @@ def test_record_visual_shows_the_camera_image_inset_and_rejects_a_mount_elsewher
 
 
 @pytest.mark.parametrize("env_key,kwargs", [("joint", {}), ("visual", {"mount": "eye_to_hand"})])
+@pytest.mark.bars
 def test_render_workers_give_the_frames_rendered_here(env_key, kwargs):
     """render_pool's replicas, driven by the same resets and actions, render the frames the env itself renders
     (rendering, as the recorder does, right after each reset): pixel for pixel, over two episodes, with frames
@@ -136,6 +140,7 @@ def test_render_workers_give_the_frames_rendered_here(env_key, kwargs):
         env.close()
 
 
+@pytest.mark.bars
 def test_record_with_and_without_render_workers_writes_the_same_frames(tmp_path):
     """The recorder's schedule does not depend on where frames are rendered: the same frame count and duration; the
     decoded videos agree to the codec's noise (x264 given the same frames twice)."""

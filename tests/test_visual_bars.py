@@ -16,6 +16,9 @@ from robot_envs.envs.visual_servo import VisualServoEnv
 from robot_envs.tasks.visual_task import DEFAULT_DESIRED
 from robot_envs.vision import pose_vector
 
+#: Every test here is a closed-loop bar: left out of the default run, run by CI after it.
+pytestmark = pytest.mark.bars
+
 
 def _episode(env, seed, options=None) -> dict:
     """One zero-residual episode: success, frames, whether a point ever went missing, max depth (m), the worst border

@@ -147,6 +147,7 @@ def test_table_headers_carry_units_and_every_numeric_key_has_one():
     assert [k for k in numeric if unit_of(k, visual.UNITS) is None] == []
 
 
+@pytest.mark.bars
 def test_two_seed_grid_through_the_cli(tmp_path, capsys):
     from robot_envs.tools.cli import main
 
