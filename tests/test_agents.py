@@ -170,6 +170,7 @@ def test_train_writes_the_documented_run_directory(joint_run):
     assert [int(r["timesteps"]) for r in rows] == [0, 200, 400, 600, 800, 1000]
 
 
+@pytest.mark.bars
 def test_load_reproduces_the_trained_policy(joint_run, tmp_path):
     """The last row of eval.csv was computed in memory at the end of training; the loaded agent on its rebuilt env
     (saved normalization applied) gives that return exactly; a save → load round trip gives identical actions."""
@@ -195,6 +196,7 @@ def test_load_reproduces_the_trained_policy(joint_run, tmp_path):
     assert agents.load(str(joint_run / "checkpoints" / "rl_model_1000_steps.zip")).predict(obs)[0].shape == actions.shape
 
 
+@pytest.mark.bars
 def test_evaluate_agent_reports_the_agent_and_its_baseline(joint_run, tmp_path, capsys):
     import json
 
@@ -285,6 +287,7 @@ def test_train_rejects_unknown_config_keys(tmp_path):
         resolve(TrainConfig(env="peg", config=tiny_config(tmp_path / "c.yaml", "joint")))
 
 
+@pytest.mark.bars
 def test_load_rejects_missing_corrupt_and_foreign_agents(joint_run, tmp_path):
     import shutil
 
@@ -321,6 +324,7 @@ def test_load_rejects_missing_corrupt_and_foreign_agents(joint_run, tmp_path):
     env.close()
 
 
+@pytest.mark.bars
 def test_evaluate_agent_of_another_env_is_an_error(joint_run, capsys):
     from robot_envs.tools.cli import main
 

@@ -192,6 +192,7 @@ def test_short_image_training_run(image_run):
 
 
 @pytest.mark.parametrize("which", ["box_run", "image_run"])
+@pytest.mark.bars
 def test_load_reproduces_the_trained_visual_policy(which, request, tmp_path):
     """The loaded agent on its rebuilt env reproduces the last evaluation's return exactly (its normalization of the
     state, SB3's VecNormalize's own); save → load gives identical deterministic actions."""
@@ -228,6 +229,7 @@ def test_load_reproduces_the_trained_visual_policy(which, request, tmp_path):
     assert np.array_equal(agents.load(str(tmp_path / "again.zip")).predict(batch)[0], actions)
 
 
+@pytest.mark.bars
 def test_evaluate_agent_reports_success_and_steps_to_converge(box_run, tmp_path, capsys):
     from robot_envs.tools.cli import main
 
@@ -243,6 +245,7 @@ def test_evaluate_agent_reports_success_and_steps_to_converge(box_run, tmp_path,
     assert result["paired"]["mean"] == pytest.approx(np.mean(diff)) and result["paired"]["n"] == 2
 
 
+@pytest.mark.bars
 def test_image_agent_on_the_box_env_is_rejected(image_run):
     import agents
     from agents.envs import make_env

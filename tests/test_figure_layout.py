@@ -41,6 +41,7 @@ def test_the_time_figures_hold_at_most_four_curves_a_panel_each_with_its_legend(
         plt.close(fig)
 
 
+@pytest.mark.bars
 def test_the_check_finds_the_old_layout(results):
     """Seven curves in one panel under one figure legend, as error_vs_time.png was drawn: the check names both."""
     import matplotlib

@@ -183,11 +183,13 @@ def test_noise_free_ols_recovers_the_base_parameters_and_predicts_torques(panda,
     assert_recovers(lambda w, t: ident.ols(w, t, N).values, panda, base, noise_free)
 
 
+@pytest.mark.bars
 def test_noise_free_wls_with_given_weights_recovers_them_too(panda, base, noise_free):
     assert_recovers(lambda w, t: ident.wls(w, t, N, sigma=np.r_[1, 1, 1, 1, 0.2, 0.2, 0.2]).values, panda, base, noise_free)
 
 
 @pytest.mark.parametrize("broken", ["sign", "missing_column", "unweighted_rows_shuffled"])
+@pytest.mark.bars
 def test_a_broken_estimator_fails_the_recovery_check(panda, base, noise_free, broken):
     """The check above can fail: a wrong sign, a dropped column, regressor rows misaligned with the torques."""
     def estimator(w, t):
@@ -214,6 +216,7 @@ def test_noise_free_physically_consistent_estimate(panda, base, noise_free):
     assert_recovers(lambda w_b, t: base.of(est.values), panda, base, noise_free)
 
 
+@pytest.mark.bars
 def test_noise_free_payload_on_the_known_arm(panda, noise_free):
     """τ̄ − Ȳπ_arm = Ȳ_L π_L recovers the 2 kg load: its mass, its centre where
     the plant put it (the end-effector frame, 0.212 m along link 7's z), and its 10 parameters."""
@@ -225,6 +228,7 @@ def test_noise_free_payload_on_the_known_arm(panda, noise_free):
     assert np.allclose(load.values, truth[60:70] - panda.parameters()[60:70], atol=1e-6)
 
 
+@pytest.mark.bars
 def test_the_simulator_acceleration_is_exact(noise_free):
     """PyBullet's q̈ = (q̇_{k+1} − q̇_k)/dt satisfies the plant's inverse dynamics with the recorded τ (RNEA oracle)."""
     rec, _, _, plant_model = noise_free
@@ -438,6 +442,7 @@ def test_cli_bad_input_exits_with_the_message(capsys):
     assert "--payload-mass must be >= 0, got -1.0" in capsys.readouterr().err
 
 
+@pytest.mark.bars
 def test_identified_model_reproduces_the_plant_and_feeds_the_controllers(model_file, noise_free):
     """from_identified's B, n equal the loaded plant's (noise-free), make_plant accepts it, and computed torque on it
     tracks under the load as computed torque on the plant's own model does."""

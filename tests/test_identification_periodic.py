@@ -143,6 +143,7 @@ def test_predicted_std_matches_the_scatter_over_noise_seeds(setup, repeated):
     assert ratios["oversampled"] > 1.6, ratios
 
 
+@pytest.mark.bars
 def test_periodic_regression_errors(setup, repeated):
     panda, _, trajectory = setup
     rec = repeated[0][0]

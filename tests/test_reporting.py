@@ -166,6 +166,7 @@ def test_every_line_drawn_is_in_the_legend_and_every_controller_keeps_its_style(
     assert plot_style.STYLES["pid"].linestyle != plot_style.STYLES["pi_cascade"].linestyle
 
 
+@pytest.mark.bars
 def test_error_plot_draws_what_the_table_reports_over_every_seed(joint_results):
     import matplotlib.pyplot as plt
 
@@ -233,6 +234,7 @@ def test_unknown_labels_get_a_fixed_style_no_registered_controller_has():
 
 # --- units --------------------------------------------------------------------------------------------------
 
+@pytest.mark.bars
 def test_every_numeric_column_has_a_unit(joint_results, cartesian_results, tmp_path):
     from dataclasses import asdict
 

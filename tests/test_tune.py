@@ -40,6 +40,7 @@ def test_the_tuned_gains_are_at_least_the_default_on_the_tuning_seeds_and_score_
     assert result["trials"] == 4 and result["env_steps"] > 0
 
 
+@pytest.mark.bars
 def test_a_study_resumes_and_refuses_to_be_overwritten_or_set_up_otherwise(study):
     out, first = study
     with pytest.raises(ValueError, match="holds a study: resume it"):
@@ -80,6 +81,7 @@ def test_the_search_is_over_natural_gains_around_the_default():
     visual.close()
 
 
+@pytest.mark.bars
 def test_gains_files_are_loaded_by_evaluate_and_checked(study, tmp_path, capsys):
     out, result = study
     gains_path = str(out / "gains.json")
