@@ -67,3 +67,12 @@ def make_env():
     yield factory
     for env in made:
         env.close()
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(config, items):
+    """A test is a bar (CI runs it) or slow (CI does not), not both: so `pytest -m bars` runs what CI's bars run runs.
+    Checked on every collection, before -m deselects anything."""
+    both = [item.nodeid for item in items if item.get_closest_marker("bars") and item.get_closest_marker("slow")]
+    if both:
+        raise pytest.UsageError(f"marked both bars and slow (a test is one or the other): {both}")

@@ -16,9 +16,6 @@ from robot_envs.envs.visual_servo import VisualServoEnv
 from robot_envs.tasks.visual_task import DEFAULT_DESIRED
 from robot_envs.vision import pose_vector
 
-#: Every test here is a closed-loop bar: left out of the default run, run by CI after it.
-pytestmark = pytest.mark.bars
-
 
 def _episode(env, seed, options=None) -> dict:
     """One zero-residual episode: success, frames, whether a point ever went missing, max depth (m), the worst border
@@ -51,6 +48,7 @@ def _success(seeds, **kwargs) -> tuple[float, float]:
 
 # -- (a) ibvs_mean ≥ 95 % within 10 s on "medium" ----------------------------------------------------------------
 @pytest.mark.parametrize("mount, n_seeds, frames", [("eye_in_hand", 50, 14.4), ("free", 100, 14.8)])
+@pytest.mark.bars
 def test_ibvs_mean_converges_on_medium(mount, n_seeds, frames):
     """ibvs_mean at its default gains brings "medium" evaluation seeds (50 on the arm, 100 free) to e_rms < 1 px within
     10 s without losing a point (the bar: ≥ 95 %; measured 100 % on both, mean 14.4 and 14.8 camera frames at 25 Hz, the
@@ -77,6 +75,7 @@ def _rolled_start(angle_deg: float) -> np.ndarray:
     return pose_vector(T)
 
 
+@pytest.mark.bars
 def test_ibvs_retreats_on_a_170_degree_roll_while_ibvs_mean_converges():
     """Chaumette 1998's failure: from the desired pose turned 170° about the optical axis (free camera, exact points),
     IBVS with L at the current features drives the camera back along the axis (measured: max depth 3.00 m from 0.5 m,
@@ -102,6 +101,7 @@ def test_ibvs_retreats_on_a_170_degree_roll_while_ibvs_mean_converges():
 OFF_AXIS_START = [-1.378731, 0.0, 0.243107, 2.492393, 0.0, 1.912480]
 
 
+@pytest.mark.bars
 def test_pbvs_loses_points_from_a_far_off_axis_start_while_ibvs_keeps_them():
     """PBVS's straight camera path (its rotation decaying with the translation) swings the view off the target: two
     points leave the image, PnP then lacks points and PBVS holds still, unconverged. IBVS's image paths stay near the
@@ -124,6 +124,7 @@ def test_pbvs_loses_points_from_a_far_off_axis_start_while_ibvs_keeps_them():
 CALIBRATION_ERRORS = {"focal_error": 0.1, "extrinsic_rotation_error": 2.0}
 
 
+@pytest.mark.bars
 def test_ibvs_mean_with_focal_and_hand_eye_errors():
     """10 % focal error and a 2° hand–eye rotation error (random axis per episode), eye_in_hand "medium": ibvs_mean still
     converges on ≥ 90 % of 50 evaluation seeds (measured 100 % on all 100, mean 14.8 frames: the errors barely slow it)."""
