@@ -100,6 +100,7 @@ def test_each_learner_study_starts_from_the_packaged_configuration(tmp_path):
     assert packaged_params(config(tmp_path), ENVS["joint_hard"], residual_space("joint_hard"))["env_kwargs.residual_scale"] == pytest.approx(0.2)
 
 
+@pytest.mark.bars
 def test_a_tiny_leaderboard_end_to_end_and_resumed(tmp_path, capsys):
     cfg = config(tmp_path)
     result = leaderboard(cfg, echo=print)
