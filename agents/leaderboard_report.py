@@ -159,7 +159,7 @@ def _target(spec, who: str, tuned: dict, residual: dict) -> str:
 
 
 def _fmt(gains: dict) -> str:
-    return ", ".join(f"{k} = {v:.4g}" for k, v in gains.items())
+    return ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in gains.items())
 
 
 def report(out: str, docs: bool = False, echo=print) -> dict:

@@ -372,6 +372,10 @@ class AdaptiveGains:
 
     #: The units of the gains `robot-envs gains` prints: the controller's attributes of these names.
     UNITS: ClassVar[dict[str, str]] = {"lam": "1/s", "kd": "N·m·s/rad", "gamma": "", "nu": ""}
+    #: `robot-envs tune`'s search beyond ω_n and ζ: the adaptation rates and whether to estimate friction (an engineer's
+    #: switch for a plant with unmodelled joint friction).
+    SEARCH: ClassVar[dict[str, tuple]] = {"adaptation_rate": ("log", 1.0, 100.0), "friction": ("choice", (False, True)),
+                                          "friction_adaptation_rate": ("log", 1.0, 300.0)}
 
     omega_n: float | None = None
     zeta: float | None = None

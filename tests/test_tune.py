@@ -109,3 +109,33 @@ def test_gains_files_are_loaded_by_evaluate_and_checked(study, tmp_path, capsys)
     with pytest.raises(SystemExit):
         main(["evaluate", "--env", "cartesian", "--gains", gains_path, "--seeds", "100", "--out", str(tmp_path / "x")])
     assert "holds gains tuned on --env joint, not cartesian" in capsys.readouterr().err
+
+
+def test_the_adaptive_law_searches_its_rates_and_the_friction_switch():
+    """AdaptiveGains.SEARCH: the adaptation rates (log) and the friction terms as a choice, which a trial draws as a
+    bool that reaches the law's Gains; a choice of fewer than two values is refused."""
+    import optuna
+
+    from baselines.joint import AdaptiveInverseDynamics
+    from robot_envs.tools.tune import suggest
+
+    env = gym.make("robot_envs/JointTracking-hard-v0", controller="adaptive", disable_env_checker=True)
+    ctrl = env.unwrapped.controller
+    space = search_space(type(ctrl), ctrl)
+    env.close()
+    assert space["friction"] == ("choice", (False, True)) and space["friction_adaptation_rate"][0] == "log"
+    assert set(space) == {"omega_n", "zeta", "adaptation_rate", "friction", "friction_adaptation_rate"}
+    trial = optuna.trial.FixedTrial({"omega_n": 14.0, "zeta": 1.0, "adaptation_rate": 5.0, "friction": True, "friction_adaptation_rate": 50.0})
+    gains = suggest(trial, space)
+    assert gains["friction"] is True
+    env = gym.make("robot_envs/JointTracking-hard-v0", controller="adaptive", controller_kwargs=gains, disable_env_checker=True)
+    law = env.unwrapped.controller
+    assert law.gains.friction is True and law.gamma_f == pytest.approx(50.0) and law.pi0.size == law.model.parameters().size + 2 * law.n
+    env.close()
+
+    class Broken(AdaptiveInverseDynamics):
+        class Gains(AdaptiveInverseDynamics.Gains):
+            SEARCH = {"friction": ("choice", (True,))}
+
+    with pytest.raises(ValueError, match="at least two values"):
+        search_space(Broken, ctrl)

@@ -3,7 +3,7 @@
 The search is over the gains a control engineer tunes, in natural units: the closed-loop ω_n (rad/s, log-uniform from
 a quarter to four times the robot's spec) and ζ (0.5–2) of every law built on a robot's spec, the constant gain λ
 (1/s, log-uniform up to 0.9/dt) of the visual laws, and whatever a controller's `Gains` adds in a `SEARCH` class
-attribute (name → ("log" | "float", low, high)). The sampler is Optuna's TPE (seeded); a trial runs the baseline
+attribute (name → ("log" | "float", low, high), or ("choice", values) for a switch such as a law's friction terms). The sampler is Optuna's TPE (seeded); a trial runs the baseline
 with zero residual on the tuning seeds one at a time and reports its running objective after each, so Optuna's
 median pruner stops a trial that is already worse than the median of the trials before it. The default gains are run first on
 the same seeds (outside the study, with no override at all); gains.json holds the best trial's gains only where they
@@ -54,8 +54,9 @@ class TuneConfig:
     sampler_seed: int = 0
 
 
-def search_space(controller_cls, controller) -> dict[str, tuple[str, float, float]]:
-    """name → (kind, low, high) of the gains to tune for a controller class (an instance gives the robot's spec)."""
+def search_space(controller_cls, controller) -> dict[str, tuple]:
+    """name → (kind, low, high), or ("choice", values), of the gains to tune for a controller class (an instance gives
+    the robot's spec)."""
     fields = {f.name for f in dataclasses.fields(controller_cls.Gains)}
     space: dict[str, tuple[str, float, float]] = {}
     if {"omega_n", "zeta"} <= fields and hasattr(controller, "spec"):
@@ -66,10 +67,21 @@ def search_space(controller_cls, controller) -> dict[str, tuple[str, float, floa
     space.update(getattr(controller_cls.Gains, "SEARCH", {}))
     if not space:
         raise ValueError(f"{controller_cls.__name__} has no gains to tune: its Gains has neither omega_n/zeta nor gain, and declares no SEARCH")
-    for name, (kind, low, high) in space.items():
+    for name, entry in space.items():
+        if entry[0] == "choice":
+            if len(entry) != 2 or len(entry[1]) < 2:
+                raise ValueError(f"search choice of {name!r}: {entry} (('choice', values) with at least two values)")
+            continue
+        kind, low, high = entry
         if kind not in ("log", "float") or not 0 <= low < high or (kind == "log" and low <= 0):
-            raise ValueError(f"search range of {name!r}: {(kind, low, high)} (kind 'log' or 'float', 0 <= low < high)")
+            raise ValueError(f"search range of {name!r}: {entry} (kind 'log' or 'float', 0 <= low < high, or 'choice')")
     return space
+
+
+def suggest(trial, space: dict) -> dict:
+    """A trial's gains from a search space (search_space's entries)."""
+    return {name: trial.suggest_categorical(name, list(entry[1])) if entry[0] == "choice"
+            else trial.suggest_float(name, entry[1], entry[2], log=entry[0] == "log") for name, entry in space.items()}
 
 
 def objective_value(spec, episodes: list[dict]) -> float:
@@ -168,7 +180,7 @@ def tune(config: TuneConfig, echo=print) -> dict:
                                 sampler=optuna.samplers.TPESampler(seed=config.sampler_seed),
                                 pruner=optuna.pruners.MedianPruner(n_startup_trials=3, n_warmup_steps=0))
     setup = {"env": spec.key, "controller": controller, "seeds": list(seeds), "env_kwargs": config.env_kwargs,
-             "space": {k: list(v) for k, v in space.items()}}
+             "space": {k: json.loads(json.dumps(v)) for k, v in space.items()}}
     if "setup" not in study.user_attrs:
         episodes = [run_episode(spec, controller, {}, config.env_kwargs, seed) for seed in seeds]
         study.set_user_attr("setup", setup)
@@ -180,7 +192,7 @@ def tune(config: TuneConfig, echo=print) -> dict:
 
     def objective(trial):
         nonlocal used
-        gains = {name: (trial.suggest_float(name, low, high, log=kind == "log")) for name, (kind, low, high) in space.items()}
+        gains = suggest(trial, space)
         episodes, steps = [], 0
         for k, seed in enumerate(seeds):
             metrics, n = run_episode(spec, controller, gains, config.env_kwargs, seed)
@@ -235,4 +247,4 @@ def _probe(spec, controller: str, env_kwargs: dict):
 
 
 def _fmt(params: dict) -> str:
-    return ", ".join(f"{k}={v:.4g}" for k, v in params.items())
+    return ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in params.items())
