@@ -20,6 +20,7 @@ import json
 import math
 import os
 import shutil
+import textwrap
 
 import numpy as np
 
@@ -329,6 +330,15 @@ def command(setup: dict, name: str | None = None) -> str:
     return " ".join(parts + ["--docs"])
 
 
+#: Leaderboards kept in docs after their set-up changed: docs name → why (printed under its title).
+SUPERSEDED = {
+    "joint_hard_nofriction": ("Superseded: run before `robot-envs tune` searched the adaptive law's friction switch and "
+                              "adaptation rates (its tune stage searched ω_n and ζ only; the command above now runs the new "
+                              "search). With friction=True the tuned law is ~3× better on tuning seeds, so this baseline was "
+                              "not the best an engineer would ship: kept for its residual runs (the packaged configuration)."),
+}
+
+
 def section() -> str:
     """docs/benchmark.md's generated section: one table and one figure per env with results in docs/results/leaderboard/."""
     from agents.leaderboard import BEST_BASELINES
@@ -344,8 +354,6 @@ def section() -> str:
              "the default env: docs/agents.md); a row 'packaged config' is the residual with that configuration as it is. "
              "Each figure's left panel is the periodic evaluation on validation seeds, its right "
              "panel the benchmark seeds.")
-    import textwrap
-
     lines = [BEGIN, "", "## Leaderboard", "", textwrap.fill(intro, 118, break_on_hyphens=False, break_long_words=False), ""]
     done = {os.path.basename(p)[:-5]: _read(p) for p in sorted(glob.glob(os.path.join(RESULTS, "*.json")))}
     for key, result in done.items():
@@ -355,7 +363,10 @@ def section() -> str:
         second = spec.second_metric
         kwargs = result["setup"].get("env_kwargs")
         title = spec.name + (f" with {', '.join(f'{k}={v}' for k, v in kwargs.items())}" if kwargs else "")
-        lines += [f"### {title}, baseline `{result['controller']}`", "", f"`{command(result['setup'], key)}`", ""]
+        named = f" (`{key}`)" if key != result["env"] else ""
+        lines += [f"### {title}, baseline `{result['controller']}`{named}", "", f"`{command(result['setup'], key)}`", ""]
+        if key in SUPERSEDED:
+            lines += [textwrap.fill(SUPERSEDED[key], 118, break_on_hyphens=False, break_long_words=False), ""]
         head = f"| policy | {metric} ({unit}) | 95 % interval ({unit}) | over | unstable episodes |"
         rule = "|---|---|---|---|---|"
         if second is not None:
