@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Mutation testing (mutmut 3.x) of the control laws and the envs' step code against the fast oracle tests.
 #
-#   scripts/mutation.sh [baselines|joint|operational|kinematic|envs|all|interaction|visual|vision|sensors|sensor_timing]
+#   scripts/mutation.sh [baselines|joint|operational|kinematic|envs|all|interaction|visual|vision|sensors|sensor_timing|
+#                        insertion|peg_env|visual_env]
 #                       [--max-children N] [MUTANT-GLOB...]
 #
 # Each target names the files mutated and the fast test files run per mutant (never the slow closed-loop
@@ -41,7 +42,20 @@ case "$target" in
                tests="tests/test_vision.py tests/test_visual_laws.py" ;;
   sensors)     mutate="robot_envs/sim/sensors.py"; tests="tests/test_peg_sensor.py tests/test_hot_path.py" ;;
   sensor_timing) mutate="robot_envs/sim/sensor_timing.py"; tests="tests/test_sensor_timing.py" ;;
-  *) echo "unknown target '$target'; choose one of: joint, operational, kinematic, baselines, envs, all, interaction, visual, vision, sensors, sensor_timing" >&2; exit 2 ;;
+  insertion)   mutate="robot_envs/tasks/insertion.py"; tests="tests/test_peg_strategy.py tests/test_peg_env.py" ;;
+  # The two envs' step code (not reset's placement): PegInHole's plan, step, reward, end, observation and info;
+  # VisualServo's step, reward, observation, info, command, gate, arm motion, measurement and success hold.
+  peg_env)     mutate="robot_envs/envs/peg_in_hole.py robot_envs/envs/peg_observation.py"
+               tests="tests/test_peg_env.py tests/test_peg_sensor.py tests/test_peg_tiers.py"
+               names="robot_envs.envs.peg_in_hole.*_plan__* robot_envs.envs.peg_in_hole.*ǁstep__* robot_envs.envs.peg_in_hole.*_reward__*
+                      robot_envs.envs.peg_in_hole.*_ended__* robot_envs.envs.peg_observation.*_observe__* robot_envs.envs.peg_observation.*_goal__*
+                      robot_envs.envs.peg_observation.*_episode_info__* robot_envs.envs.peg_observation.*_yaw_frame__*" ;;
+  visual_env)  mutate="robot_envs/envs/visual_servo/env.py robot_envs/envs/visual_servo/motion.py robot_envs/envs/visual_servo/measurement.py robot_envs/envs/visual_servo/tracking.py"
+               tests="tests/test_visual_env.py tests/test_visual_tiers.py"
+               names="robot_envs.envs.visual_servo.env.*ǁstep__* robot_envs.envs.visual_servo.env.*_reward__* robot_envs.envs.visual_servo.env.*_observe__*
+                      robot_envs.envs.visual_servo.env.*_info__* robot_envs.envs.visual_servo.motion.* robot_envs.envs.visual_servo.measurement.*
+                      robot_envs.envs.visual_servo.tracking.*_update_hold__* robot_envs.envs.visual_servo.tracking.*_advance_target__* robot_envs.envs.visual_servo.tracking.*_target_at__*" ;;
+  *) echo "unknown target '$target'; choose one of: joint, operational, kinematic, baselines, envs, all, interaction, visual, vision, sensors, sensor_timing, insertion, peg_env, visual_env" >&2; exit 2 ;;
 esac
 
 "$venv/bin/python" -c "import mutmut" 2>/dev/null || { echo "mutmut is not installed in $venv: $venv/bin/pip install mutmut" >&2; exit 2; }

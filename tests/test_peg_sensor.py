@@ -7,7 +7,7 @@ import pytest
 
 from robot_envs.core.urdf import FT_JOINT
 from robot_envs.envs.peg_in_hole import PegInHoleEnv
-from robot_envs.sim.sensors import MOMENT_NOISE_ARM, low_pass_gain
+from robot_envs.sim.sensors import MOMENT_NOISE_ARM, ForceTorqueSensor, low_pass_gain, shift_moment
 
 
 def _run(env, seed, steps):
@@ -97,3 +97,53 @@ def test_low_pass_step_response_has_the_time_constant_of_its_cutoff(cutoff):
         y += alpha * (1.0 - y)
         assert y == pytest.approx(1 - np.exp(-k * dt / tau), rel=1e-12)
     assert low_pass_gain(float("inf"), dt) == 1.0
+
+
+# -- gaps found by scripts/mutation.sh sensors (mutants that survived the tests above) -----------------------------
+def test_shift_moment_is_the_moment_of_the_force_about_the_new_point():
+    """μ_P = μ_O + (O − P) × f, against numpy's cross product on random vectors (every component)."""
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        f, mu, origin, point = rng.uniform(-1.0, 1.0, (4, 3))
+        np.testing.assert_allclose(shift_moment(f, mu, origin, point), mu + np.cross(origin - point, f), atol=1e-14)
+
+
+@pytest.fixture(scope="module")
+def peg_model():
+    env = PegInHoleEnv(controller="impedance")
+    env.reset(seed=100)
+    q, qd = env.robot.state()
+    yield env.model, q, qd
+    env.close()
+
+
+def test_the_driver_checks_its_arguments_and_defaults_to_an_ideal_sensor(peg_model):
+    model, q, qd = peg_model
+    with pytest.raises(ValueError, match="ft_noise_std must be >= 0 N, got -0.1"):
+        ForceTorqueSensor(model, FT_JOINT, 1e-3, noise_std=-0.1)
+    with pytest.raises(ValueError, match=r"ft_cutoff_hz must be > 0 Hz \(inf: no filter\), got 0.0"):
+        ForceTorqueSensor(model, FT_JOINT, 1e-3, cutoff_hz=0.0)
+    assert ForceTorqueSensor(model, FT_JOINT, 1e-3, cutoff_hz=0.5).alpha == pytest.approx(1 - np.exp(-np.pi * 1e-3), rel=1e-12)
+    ideal = ForceTorqueSensor(model, FT_JOINT, 1e-3)
+    assert not ideal.noise.any() and ideal.alpha == 1.0
+    # No noise: nothing is drawn (the generator may even be absent).
+    force, moment = np.array([1.0, -2.0, 3.0]), np.array([0.1, 0.2, -0.3])
+    np.testing.assert_allclose(ideal.update(force, moment, q, qd, np.zeros(len(q))),
+                               ideal.compensate(force, moment, q, qd, np.zeros(len(q))), atol=1e-12)
+
+
+def test_the_filter_starts_at_the_first_reading_and_the_noise_is_independent_per_axis(peg_model):
+    """The low-pass's state is the first reading itself (no transient from zero at an episode's start), then
+    y_k = y_{k−1} + α(x_k − y_{k−1}); the noise's six axes are independent draws from the generator given."""
+    model, q, qd = peg_model
+    sensor = ForceTorqueSensor(model, FT_JOINT, 1e-3, cutoff_hz=50.0)
+    zero = np.zeros(len(q))
+    x = [sensor.compensate(np.array([0.0, 0.0, -f]), np.zeros(3), q, qd, zero) for f in (5.0, 9.0)]
+    np.testing.assert_allclose(sensor.update(np.array([0.0, 0.0, -5.0]), np.zeros(3), q, qd, zero), x[0], atol=1e-12)
+    np.testing.assert_allclose(sensor.update(np.array([0.0, 0.0, -9.0]), np.zeros(3), q, qd, zero),
+                               x[0] + sensor.alpha * (x[1] - x[0]), atol=1e-12)
+    noisy = ForceTorqueSensor(model, FT_JOINT, 1e-3, noise_std=0.2, rng=np.random.default_rng(1))
+    force, moment = model.subtree_load(q, qd, zero, FT_JOINT)
+    readings = np.array([noisy.update(force, moment, q, qd, zero) for _ in range(3000)])
+    corr = np.corrcoef(readings.T)
+    assert np.abs(corr - np.eye(6)).max() < 0.08

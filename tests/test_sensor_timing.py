@@ -158,3 +158,65 @@ def test_an_identity_timing_is_the_env_without_timing_bit_for_bit(env_id, kwargs
 def test_per_channel_values_must_match_the_sensors_channels():
     with pytest.raises(ValueError, match="noise_std has 3 values; this sensor has 2 channels"):
         TimedSensor(SensorTiming(noise_std=(1.0, 2.0, 3.0))).reset(np.zeros(2), np.random.default_rng(0), 1e-3)
+
+
+# -- gaps found by scripts/mutation.sh sensor_timing (mutants that survived the tests above) ---------------------------
+def test_the_hold_counts_periods_from_the_reset_tick():
+    """An env resets its sensors at the world's step count (≠ 0 from the second episode on): the samples are then taken
+    at ticks start + k·period, not at multiples of the period; reset's default tick is 0."""
+    values = np.arange(60.0)[:, None]
+    for start, period in [(7, 3), (5, 4)]:
+        sensor = TimedSensor(SensorTiming(period=period))
+        got = [sensor.reset(values[start], np.random.default_rng(0), 1e-3, start)[0]]
+        got += [sensor.read(values[k], k)[0] for k in range(start + 1, 40)]
+        expected = [start + period * ((k - start) // period) for k in range(start, 40)]
+        np.testing.assert_array_equal(got, expected)  # exact: the values themselves are passed on
+    sensor = TimedSensor(SensorTiming(period=3))
+    sensor.reset(values[0], np.random.default_rng(0), 1e-3)
+    assert sensor.read(values[3], 3)[0] == 3.0  # a new sample at tick 3 of an episode started at tick 0
+
+
+def test_the_bias_is_drawn_independently_per_channel():
+    biases = np.array([stream(SensorTiming(bias_std=0.5), np.zeros((2, 2)), seed=s)[0] for s in range(2000)])
+    assert abs(np.corrcoef(biases[:, 0], biases[:, 1])[0, 1]) < 0.08
+    np.testing.assert_allclose(np.std(biases, axis=0), 0.5, rtol=0.06)
+
+
+@pytest.mark.parametrize("name", ["noise_std", "drift_std"])
+def test_noise_and_drift_are_drawn_independently_per_channel(name):
+    """Two channels of one sensor get independent draws (correlation ≈ 0, each with the stated std), not one draw
+    shared by every channel."""
+    got = stream(SensorTiming(**{name: 1.0}), np.zeros((4001, 2)))
+    x = got if name == "noise_std" else np.diff(got, axis=0)  # the drift's increments are the white part
+    assert abs(np.corrcoef(x[:, 0], x[:, 1])[0, 1]) < 0.06
+    step = 1.0 if name == "noise_std" else np.sqrt(1e-3)  # σ_d √dt per tick
+    np.testing.assert_allclose(np.std(x, axis=0), step, rtol=0.05)
+
+
+def test_a_timing_without_noise_bias_or_drift_draws_no_random_number():
+    """Hold and delay alone consume nothing of the env's generator (its later draws, e.g. the next episode's, are the
+    same as without a timing)."""
+    rng, fresh = np.random.default_rng(3), np.random.default_rng(3)
+    sensor = TimedSensor(SensorTiming(period=2, delay=3))
+    sensor.reset(np.ones(4), rng, 1e-3, 0)
+    for k in range(1, 20):
+        sensor.read(np.full(4, float(k)), k)
+    assert rng.bit_generator.state == fresh.bit_generator.state
+
+
+def test_bad_sensor_timing_entries_name_every_sensor_and_the_type_given():
+    sensors = {"encoders": "[q; q̇]", "ft": "γ"}
+    with pytest.raises(ValueError, match=r"this env's sensors: encoders \(\[q; q̇\]\), ft \(γ\)$"):
+        sensor_timings({"gyro": {}}, sensors)
+    with pytest.raises(ValueError, match=r"sensor_timing\['ft'\] must be a SensorTiming or a dict of its fields, got int"):
+        sensor_timings({"ft": 3}, sensors)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"period": 2.5}, "period must be an int >= 1"), ({"period": True}, "period must be an int >= 1"),
+    ({"delay": 1.0}, "delay must be an int >= 0"), ({"delay": False}, "delay must be an int >= 0"),
+    ({"noise_std": np.inf}, "noise_std must be >= 0 and finite"), ({"bias_std": (0.1, np.nan)}, "bias_std must be >= 0 and finite"),
+    ({"drift_std": [[0.1, 0.2]]}, "drift_std must be >= 0 and finite")])
+def test_timing_fields_are_checked_for_type_finiteness_and_shape(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        SensorTiming(**kwargs)
