@@ -269,3 +269,140 @@ def test_bad_gains_name_the_problem():
         baselines.make("force_explicit", model, DT, force_kp=1.0)
     with pytest.raises(ValueError, match="'impedance' is a PegInHole-v0 controller"):
         make_controller("impedance", model, DT)
+
+
+# -- gaps found by scripts/mutation.sh interaction (mutants that survived the tests above) -----------------------
+def test_default_gains_are_derived_from_the_spec_as_documented(model):
+    """Each default that the tests above override: the null-space loop at ω_n/4 of the robot's joint spec
+    (K_Pn = ω², K_Dn = 2ζω); the motion loops' K_P = ω_n², K_D = 2ζω_n with ζ = 1 (position: position_omega_n;
+    hybrid: motion_omega_n) or the given ζ; M_d = K_d/ω_n² of a given ω_n; D_d = 2ζ√(K_d M_d) of the given ζ; the
+    impedance's reported spec (√(K_d/M_d) of the first axis, ζ); admittance's inner loop at motion_omega_n (ζ = 1);
+    force_implicit's k_If = k_Pf²/4 and its PID from (ω_n, ζ)."""
+    s, joint = G.interaction_spec(model.name), G.closed_loop_spec(model.name)
+    imp = baselines.make("impedance", model, DT)
+    w = joint.omega_n / 4
+    assert imp.kp_null == pytest.approx(w**2, rel=1e-12) and imp.kd_null == pytest.approx(2 * joint.zeta * w, rel=1e-12)
+    pos = baselines.make("position", model, DT)
+    np.testing.assert_allclose(pos.kp, s.position_omega_n**2, rtol=1e-12)
+    np.testing.assert_allclose(pos.kd, 2 * s.position_omega_n, rtol=1e-12)
+    pos = baselines.make("position", model, DT, omega_n=30.0, zeta=0.7)
+    np.testing.assert_allclose([pos.kp, pos.kd], [np.full(6, 900.0), np.full(6, 2 * 0.7 * 30.0)], rtol=1e-12)
+    assert (pos.spec.omega_n, pos.spec.zeta) == pytest.approx((30.0, 0.7))
+    hyb = baselines.make("hybrid", model, DT)
+    np.testing.assert_allclose([hyb.kp, hyb.kd], [np.full(6, s.motion_omega_n**2), np.full(6, 2 * s.motion_omega_n)], rtol=1e-12)
+    imp = baselines.make("impedance", model, DT, stiffness=K, omega_n=25.0, zeta=ZETA)
+    np.testing.assert_allclose(imp.mass, K / 25.0**2, rtol=1e-12)
+    np.testing.assert_allclose(imp.damping, 2 * ZETA * np.sqrt(K * K / 25.0**2), rtol=1e-12)
+    imp = baselines.make("impedance", model, DT, stiffness=K, mass=M, zeta=ZETA)
+    assert (imp.spec.omega_n, imp.spec.zeta) == pytest.approx((np.sqrt(K[0] / M[0]), ZETA), rel=1e-12)
+    adm = baselines.make("admittance", model, DT)
+    np.testing.assert_allclose([adm.kp, adm.kd], [np.full(6, s.motion_omega_n**2), np.full(6, 2 * s.motion_omega_n)], rtol=1e-12)
+    imp_f = baselines.make("force_implicit", model, DT, force_kp=12.0)
+    assert imp_f.force_ki == pytest.approx(12.0**2 / 4, rel=1e-12)
+    assert baselines.make("force_implicit", model, DT).force_kp == pytest.approx(s.force_omega)
+    imp_f = baselines.make("force_implicit", model, DT, omega_n=30.0, zeta=0.6)
+    kp, ki, kd = G.pid(G.Spec(30.0, 0.6), 1.0)
+    np.testing.assert_allclose([imp_f.kp, imp_f.ki, imp_f.kd], [np.full(6, float(kp)), np.full(6, float(ki)), np.full(6, float(kd))], rtol=1e-12)
+
+
+def test_a_translational_rotational_pair_is_three_values_each():
+    model = RobotModel.from_urdf("panda")
+    imp = baselines.make("impedance", model, DT, stiffness=(1000.0, 10.0), mass=(2.0, 0.02))
+    np.testing.assert_allclose(imp.stiffness, [1000.0] * 3 + [10.0] * 3, rtol=0)
+    np.testing.assert_allclose(imp.mass, [2.0] * 3 + [0.02] * 3, rtol=0)
+
+
+@pytest.mark.parametrize("name, gains, message", [
+    ("impedance", {"stiffness": np.inf}, "stiffness must be finite and >= 0"),
+    ("impedance", {"stiffness": -1.0}, "stiffness must be finite and >= 0"),
+    ("impedance", {"stiffness": 0.0}, "stiffness, mass, omega_n and zeta must be > 0"),
+    ("impedance", {"mass": 0.0}, "stiffness, mass, omega_n and zeta must be > 0"),
+    ("impedance", {"zeta": 0.0}, "zeta must be > 0"),
+    ("impedance", {"omega_n": -1.0}, "omega_n and zeta must be > 0"),
+    ("impedance", {"posture": [0.0] * 3}, "posture must have 7 values, got shape"),
+    ("position", {"kp": 0.0}, "kp and kd must be > 0"), ("position", {"kd": 0.0}, "kp and kd must be > 0"),
+    ("hybrid", {"force_kp": -0.1}, "force_kp and force_ki must be >= 0"), ("hybrid", {"force_ki": -0.1}, "force_kp and force_ki must be >= 0"),
+    ("hybrid", {"force_damping": -1.0}, r"force_damping must be >= 0 \(1/s\)"),
+    ("force_explicit", {"force_ki": 0.0}, r"force_ki must be > 0 \(1/s\)"),
+    ("force_implicit", {"kp": 0.0}, "kp, ki, kd must be > 0 and force_kp, force_ki >= 0"),
+    ("force_implicit", {"ki": 0.0}, "kp, ki, kd must be > 0 and force_kp, force_ki >= 0"),
+    ("force_implicit", {"kd": 0.0}, "kp, ki, kd must be > 0 and force_kp, force_ki >= 0"),
+    ("force_implicit", {"force_kp": -1.0}, "kp, ki, kd must be > 0 and force_kp, force_ki >= 0"),
+    ("force_implicit", {"force_ki": -1.0}, "kp, ki, kd must be > 0 and force_kp, force_ki >= 0"),
+])
+def test_each_gain_is_checked_at_its_bound(name, gains, message):
+    with pytest.raises(ValueError, match=message):
+        baselines.make(name, RobotModel.from_urdf("panda"), DT, **gains)
+
+
+@pytest.mark.parametrize("name, gains", [
+    ("impedance", {"stiffness": 0.5, "mass": 0.5, "zeta": 0.5}), ("impedance", {"stiffness": 0.5, "omega_n": 0.5}),
+    ("position", {"kp": 0.5, "kd": 0.5}), ("hybrid", {"force_kp": 0.0, "force_ki": 0.0, "force_damping": 0.0}),
+    ("hybrid", {"force_kp": 0.5, "force_ki": 0.5, "force_damping": 0.5}), ("force_explicit", {"force_ki": 0.5}),
+    ("force_implicit", {"kp": 0.5, "ki": 0.5, "kd": 0.5, "force_kp": 0.0, "force_ki": 0.0}),
+    ("force_implicit", {"force_kp": 0.5, "force_ki": 0.5}),
+])
+def test_gains_just_inside_their_bounds_are_accepted(name, gains):
+    baselines.make(name, RobotModel.from_urdf("panda"), DT, **gains)
+
+
+@pytest.mark.parametrize("name", sorted(INTERACTION_CONTROLLERS))
+def test_a_residual_torque_is_added_and_a_new_frame_or_selection_takes_effect(model, name):
+    """τ(residual r) = τ + r; after a call with one task frame and selection (and a reset of the law's states), a call
+    with another gives what a fresh controller gives with it (the frame and selection caches follow their inputs)."""
+    state, ref = _case(model, 1)
+    r = np.linspace(-1.0, 1.0, model.nq)
+    a, b = baselines.make(name, model, DT), baselines.make(name, model, DT)
+    np.testing.assert_allclose(a(state, ref, r), b(state, ref) + r, rtol=0, atol=1e-9)
+    other = ref._replace(frame=pin.exp3(np.array([-0.2, 0.6, 0.1])), selection=1.0 - SIGMA)
+    for ctrl in (a, b):
+        ctrl.reset()
+    a(state, ref)
+    a.reset()  # the law's states cleared; its caches kept
+    _check(a(state, other), b(state, other), {"the first frame and selection": b(state, ref)} if name != "position" else {})
+
+
+def test_resolved_acceleration_on_a_square_and_on_a_singular_jacobian():
+    """y = J⁻¹a without a posture term (6 joints); a J whose JJᵀ LAPACK finds singular (a zero row: an exactly zero
+    pivot) falls back to the SVD pseudo-inverse. (Two equal rows do not: LU then returns a solution at cond ≈ 1e33
+    without raising — the fallback covers exact zeros only.)"""
+    rng = np.random.default_rng(0)
+    J, a = rng.standard_normal((6, 6)), rng.standard_normal(6)
+    np.testing.assert_allclose(baselines.interaction.resolved_acceleration(J, a, None), np.linalg.solve(J, a), atol=1e-9)
+    J = rng.standard_normal((6, 7))
+    J[5] = 0.0  # rank 5: JJᵀ singular
+    y0 = rng.standard_normal(7)
+    got = baselines.interaction.resolved_acceleration(J, a, y0)
+    pinv = np.linalg.pinv(J)
+    np.testing.assert_allclose(got, pinv @ a + (np.eye(7) - pinv @ J) @ y0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(INTERACTION_CONTROLLERS))
+def test_diagnostics_are_the_documented_quantities(model, name):
+    state, ref = _case(model, 2)
+    ctrl = baselines.make(name, model, DT)
+    ctrl(state, ref)
+    w = Written(model, state, ref, model.home, 1.0)
+    e0 = w.error
+    d = ctrl.diagnostics
+    error_t = SIGMA * (w.T.T @ (ref.wrench - state.wrench))
+    if name in ("impedance", "impedance_no_ft"):
+        np.testing.assert_allclose(d["displacement"], -e0, atol=1e-12)
+        if name == "impedance":
+            np.testing.assert_allclose(d["drive_wrench"], state.wrench - w.S @ ref.wrench, atol=1e-12)
+    elif name == "admittance":
+        o = d["admittance_offset"]
+        np.testing.assert_allclose(d["inner_error"], np.r_[ref.p + o[:3] - w.p, pin.log3(pin.exp3(o[3:]) @ ref.R @ w.R.T)], atol=1e-12)
+    else:
+        if name == "force_implicit":
+            o = d["setpoint_offset"]
+            assert np.any(o) and np.allclose(w.T.T @ o * (1 - SIGMA), 0.0, atol=1e-15)
+            np.testing.assert_allclose(d["pose_error"], np.r_[ref.p + o[:3] - w.p, pin.log3(pin.exp3(o[3:]) @ ref.R @ w.R.T)], atol=1e-12)
+        else:
+            np.testing.assert_allclose(d["pose_error"], e0, atol=1e-12)
+        if name != "position":
+            np.testing.assert_allclose(d["force_error"], w.T @ error_t, atol=1e-12)
+        if name in ("hybrid", "force_explicit"):
+            kpf = ctrl.force_kp if name == "hybrid" else 0.0
+            f = (SIGMA * (w.T.T @ ref.wrench) if name == "hybrid" else 0.0) + kpf * error_t + ctrl.force_ki * DT * error_t
+            np.testing.assert_allclose(d["force_command"], w.T @ (SIGMA * f), atol=1e-9)
