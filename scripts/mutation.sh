@@ -42,7 +42,7 @@ case "$target" in
                tests="tests/test_vision.py tests/test_visual_laws.py" ;;
   sensors)     mutate="robot_envs/sim/sensors.py"; tests="tests/test_peg_sensor.py tests/test_hot_path.py" ;;
   sensor_timing) mutate="robot_envs/sim/sensor_timing.py"; tests="tests/test_sensor_timing.py" ;;
-  insertion)   mutate="robot_envs/tasks/insertion.py"; tests="tests/test_peg_strategy.py tests/test_peg_env.py" ;;
+  insertion)   mutate="robot_envs/tasks/insertion.py"; tests="tests/test_peg_strategy.py tests/test_peg_env.py tests/test_insertion_strategy.py" ;;
   # The two envs' step code (not reset's placement): PegInHole's plan, step, reward, end, observation and info;
   # VisualServo's step, reward, observation, info, command, gate, arm motion, measurement and success hold.
   peg_env)     mutate="robot_envs/envs/peg_in_hole.py robot_envs/envs/peg_observation.py"

@@ -315,7 +315,11 @@ def test_a_translational_rotational_pair_is_three_values_each():
 @pytest.mark.parametrize("name, gains, message", [
     ("impedance", {"stiffness": np.inf}, "stiffness must be finite and >= 0"),
     ("impedance", {"stiffness": -1.0}, "stiffness must be finite and >= 0"),
-    ("impedance", {"stiffness": 0.0}, "stiffness, mass, omega_n and zeta must be > 0"),
+    ("impedance", {"stiffness": 0.0, "mass": 1.0}, "stiffness, mass, omega_n and zeta must be > 0"),
+    ("impedance", {"mass": [1.0, 2.0, 3.0]}, "mass must be a scalar, 2 values"),
+    ("position", {"kp": [1.0, 2.0, 3.0]}, "kp must be a scalar, 2 values"), ("position", {"kd": [1.0, 2.0, 3.0]}, "kd must be a scalar"),
+    ("force_implicit", {"kp": [1.0, 2.0, 3.0]}, "kp must be a scalar"), ("force_implicit", {"ki": [1.0, 2.0, 3.0]}, "ki must be a scalar"),
+    ("force_implicit", {"kd": [1.0, 2.0, 3.0]}, "kd must be a scalar"),
     ("impedance", {"mass": 0.0}, "stiffness, mass, omega_n and zeta must be > 0"),
     ("impedance", {"zeta": 0.0}, "zeta must be > 0"),
     ("impedance", {"omega_n": -1.0}, "omega_n and zeta must be > 0"),
@@ -354,12 +358,15 @@ def test_a_residual_torque_is_added_and_a_new_frame_or_selection_takes_effect(mo
     r = np.linspace(-1.0, 1.0, model.nq)
     a, b = baselines.make(name, model, DT), baselines.make(name, model, DT)
     np.testing.assert_allclose(a(state, ref, r), b(state, ref) + r, rtol=0, atol=1e-9)
-    other = ref._replace(frame=pin.exp3(np.array([-0.2, 0.6, 0.1])), selection=1.0 - SIGMA)
-    for ctrl in (a, b):
-        ctrl.reset()
-    a(state, ref)
-    a.reset()  # the law's states cleared; its caches kept
-    _check(a(state, other), b(state, other), {"the first frame and selection": b(state, ref)} if name != "position" else {})
+    gains = {"position": dict(kp=MOTION_KP, kd=MOTION_KD), "hybrid": dict(kp=MOTION_KP, kd=MOTION_KD),
+             "force_explicit": dict(kp=MOTION_KP, kd=MOTION_KD), "force_implicit": {}}.get(name, dict(stiffness=K, mass=M))
+    for change, other in (("frame", ref._replace(frame=pin.exp3(np.array([-0.2, 0.6, 0.1])))),
+                          ("selection", ref._replace(selection=1.0 - SIGMA))):
+        a, b, c = (baselines.make(name, model, DT, **gains) for _ in range(3))
+        a(state, ref)
+        a.reset()  # the law's states cleared; its caches kept
+        stale = {} if (name, change) == ("position", "selection") else {f"the first {change}": c(state, ref)}
+        _check(a(state, other), b(state, other), stale)
 
 
 def test_resolved_acceleration_on_a_square_and_on_a_singular_jacobian():
