@@ -396,3 +396,59 @@ def test_the_default_gain_is_10_per_second_capped_at_0_4_per_frame():
     assert IBVSMean(model, 0.1, gain=2.0).gain_at(50.0) == 2.0
     with pytest.raises(ValueError, match="gain times dt must be < 1"):
         IBVSMean(model, 0.1, gain=10.0)
+
+
+# -- gaps found by scripts/mutation.sh visual (mutants that survived the tests above) ------------------------------
+def test_ibvs_joint_needs_both_joint_bounds_and_checks_k0_at_its_bound():
+    lower, upper, q, J_c = _arm_case()
+    model = scene()[0]
+    message = (r"ibvs_joint needs an arm \(VisualModel.joint_lower/joint_upper\); the free camera has none: use ibvs, "
+               r"ibvs_desired or ibvs_mean")
+    for bounds in ({"joint_lower": lower}, {"joint_upper": upper}):
+        with pytest.raises(ValueError, match=message):
+            baselines.make("ibvs_joint", model._replace(**bounds), 0.04)
+    arm = model._replace(joint_lower=lower, joint_upper=upper)
+    with pytest.raises(ValueError, match="k0 must be >= 0, got -1.0"):
+        baselines.make("ibvs_joint", arm, 0.04, k0=-1.0)
+    for k0 in (0.0, 0.5):
+        assert baselines.make("ibvs_joint", arm, 0.04, k0=k0).gains.k0 == k0
+
+
+def test_ibvs_joint_cuts_a_numerically_zero_singular_value_of_the_image_jacobian():
+    """J_I⁺ with rcond = 1e-10: a singular value of J_I below 1e-10 σ_max is treated as zero (numpy's default,
+    1e-15, would invert it and blow q̇ up along it). J_c is built with a singular value 1e-12 of the others."""
+    lower, upper, q, J_c = _arm_case()
+    U, _, Vt = np.linalg.svd(J_c)
+    J_c = U @ np.diag([1.0, 0.9, 0.8, 0.7, 0.6, 1e-12]) @ Vt[:6]
+    model, state, ref, _ = scene()
+    state = state._replace(q=q, qd=np.zeros(7), camera_jacobian=J_c)
+    ctrl = baselines.make("ibvs_joint", model._replace(joint_lower=lower, joint_upper=upper), 0.04, gain=1.3, k0=0.0)
+    qd = ctrl(state, ref)
+    e = (state.features - ref.features).ravel()
+    J_I = L_stacked(LAM, state.features, state.depth) @ J_c
+    u, sv, vt = np.linalg.svd(J_I, full_matrices=False)
+    keep = sv > 1e-10 * sv[0]
+    assert keep.sum() == 5  # the tiny one is cut
+    expected = vt[keep].T @ ((u[:, keep].T @ (-1.3 * e)) / sv[keep])
+    np.testing.assert_allclose(qd, expected, atol=1e-9)
+    assert np.abs(np.linalg.pinv(J_I) @ (-1.3 * e)).max() > 1e3 * np.abs(expected).max()  # what no cut would give
+
+
+def test_adaptive_gain_bounds_are_inclusive_where_documented():
+    """gain_zero ≥ gain_inf > 0 and gain_slope ≥ 0: λ₀ = λ∞ (a constant) and λ̇₀ = 0 are allowed, λ∞ = 0 is not."""
+    model = scene()[0]
+    ctrl = baselines.make("ibvs", model, 0.04, adaptive=True, gain_zero=6.0, gain_inf=6.0)
+    assert ctrl.gain_at(0.0) == ctrl.gain_at(100.0) == pytest.approx(6.0)
+    ctrl = baselines.make("ibvs", model, 0.04, adaptive=True, gain_slope=0.0)
+    assert ctrl.gain_at(50.0) == pytest.approx(20.0)  # no slope: λ₀ everywhere
+    with pytest.raises(ValueError, match="gain_zero >= gain_inf > 0"):
+        baselines.make("ibvs", model, 0.04, adaptive=True, gain_inf=0.0)
+
+
+def test_with_no_point_seen_the_image_error_diagnostics_are_zero():
+    model, state, ref, _ = scene(visible=[False] * 5)
+    ctrl = baselines.make("ibvs", model, 0.04, adaptive=True)
+    np.testing.assert_array_equal(ctrl(state, ref), np.zeros(6))
+    d = ctrl.diagnostics
+    assert d["visible"] == 0 and d["error_inf"] == 0.0 and d["error_rms"] == 0.0
+    assert d["gain"] == pytest.approx(ctrl.gains.gain_zero)  # λ(‖e‖∞ = 0) = λ₀
