@@ -1,0 +1,126 @@
+"""PegInHole-v0's step code against its rules written out, in PyBullet, a few env steps each: what the strategy is
+given (the encoders' reading, not the truth; the tip's yaw), the raw action's set-point map, and a residual that
+changes between steps (its ramp and its rate in the controller's reference). Added for the survivors of
+scripts/mutation.sh peg_env."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import robot_envs  # noqa: F401
+from robot_envs.envs.peg_in_hole import RESIDUAL_RANGE, SETPOINT_RANGE_XY, SETPOINT_YAW, PegInHoleEnv, _yaw_frame
+from robot_envs.envs.peg_observation import START_HEIGHT
+
+
+class Spy:
+    """A controller wrapper that records the state and the reference of every call."""
+
+    def __init__(self, inner):
+        self.inner, self.seen, self.states = inner, [], []
+        self.diagnostics = {}
+
+    def reset(self):
+        self.inner.reset()
+
+    def __call__(self, state, reference, residual=None):
+        self.seen.append(reference)
+        self.states.append(state)
+        return self.inner(state, reference, residual)
+
+
+def test_the_strategy_gets_the_encoders_reading_and_its_yaw_not_the_truth():
+    """With the encoders one env step late (delay = frame_skip samples, one a physics step), the tip the strategy is
+    given at step n is the kinematics of the true q at the start of step n − 1, and its yaw that tip's yaw about z."""
+    probe = PegInHoleEnv(controller="impedance")
+    spy = Spy(probe.controller)
+    env = PegInHoleEnv(controller=spy, sensor_timing={"encoders": {"delay": 50}})
+    try:
+        env.reset(seed=100)
+        assert env.frame_skip == 50
+        given, update = [], env.strategy.update
+        env.strategy.update = lambda tip, depth, wrench, dt, tip_yaw=None: (given.append((tip.copy(), tip_yaw)),
+                                                                             update(tip, depth, wrench, dt, tip_yaw))[1]
+        true_q = []
+        for _ in range(4):
+            true_q.append(env.robot.state()[0].copy())
+            env.step(np.zeros(4))
+        for n in (2, 3):
+            tip, R = env.model.forward_kinematics(true_q[n - 1])
+            np.testing.assert_allclose(given[n][0], tip, atol=1e-12)
+            assert abs(given[n][1] - np.arctan2(R[1, 0], R[0, 0])) < 1e-12
+            now, _ = env.model.forward_kinematics(true_q[n])
+            assert np.linalg.norm(now - tip) > 1e-4  # the arm moved over the step: the test can tell late from now
+            np.testing.assert_array_equal(spy.states[50 * n].q, true_q[n - 1])  # the controller's reading too
+        # No contact on the approach: the step's force and penetration records are zero (what PyBullet reports).
+        _, _, _, _, info = env.step(np.zeros(4))
+        assert not env.block.contact(env.robot)[0].any()
+        assert info["max_force"] == info["max_impulse_force"] == info["max_penetration"] == info["penetration"] == 0.0
+        np.testing.assert_array_equal(info["contact_force"], np.zeros(3))
+    finally:
+        env.close()
+        probe.close()
+
+
+def test_the_raw_action_maps_to_its_setpoint_and_arrives_without_overshoot():
+    """controller=None: a = (a_x, a_y, a_z, a_ψ) asks for x = a_x·5 cm, y = a_y·5 cm and z from −(depth + 1 cm) at
+    a_z = −1 to 9 cm at a_z = 1 in the estimated hole frame, yaw a_ψ·10°; the set-point gets there at ≤ 0.1 m/s
+    and stays; the reference's yaw rate is zero (the raw yaw is a step, not a ramp)."""
+    probe = PegInHoleEnv()
+    spy = Spy(probe.controller)
+    env = PegInHoleEnv(controller=None)
+    env.controller = spy
+    try:
+        env.reset(seed=100)
+        action = np.array([0.4, -0.2, 0.0, 1.0])
+        est_p, est_yaw = env.hole_estimate
+        z = -(env.depth + 0.01) + 0.5 * (0.09 + env.depth + 0.01)  # a_z = 0: the middle of the range
+        goal = est_p + _yaw_frame(est_yaw) @ np.array([0.4 * SETPOINT_RANGE_XY, -0.2 * SETPOINT_RANGE_XY, z])
+        assert np.linalg.norm(goal - env._setpoint[:3]) < 15 * 0.1 * env.control_dt  # reached within the steps below
+        assert START_HEIGHT > z > 0  # above the mouth: no contact on the way
+        for _ in range(15):
+            env.step(action)
+        np.testing.assert_allclose(env._setpoint[:3], goal, atol=1e-12)
+        assert abs(env._setpoint[3] - SETPOINT_YAW) < 1e-15
+        _, R = env._desired_pose()
+        np.testing.assert_allclose(R, _yaw_frame(SETPOINT_YAW) @ env._R_hole, atol=1e-15)
+        assert all(ref.v[5] == 0.0 for ref in spy.seen)
+    finally:
+        env.close()
+        probe.close()
+
+
+def test_a_residual_that_changes_between_steps_ramps_from_the_last_one_at_its_rate():
+    """Step 2 of an approach (the strategy's set-point does not depend on the tip there): the controller's reference
+    is the strategy's plus T(o₁ + (o₂ − o₁)s/Δt) in the estimated hole frame, its velocity the strategy's plus
+    T(o₂ − o₁)/Δt, its yaw rate (ψ₂ − ψ₁)/Δt; o = a · range · residual_scale."""
+
+    def two_steps(actions):
+        probe = PegInHoleEnv(controller="impedance")
+        spy = Spy(probe.controller)
+        env = PegInHoleEnv(controller=spy, residual_scale=0.5)
+        try:
+            env.reset(seed=100)
+            for a in actions:
+                _, _, _, _, info = env.step(a)
+                assert info["phase"] == "approach"
+            return spy.seen[50:100], env.hole_estimate[1]
+        finally:
+            probe.close()
+            env.close()
+
+    a = np.array([0.2, 0.3, -0.4, 0.8])  # held: the second step's offset is constant, its yaw too
+    held, yaw = two_steps([a, a])
+    zero, _ = two_steps([np.zeros(4), np.zeros(4)])
+    o = a * RESIDUAL_RANGE * 0.5
+    for r0, r1 in zip(zero, held):
+        np.testing.assert_allclose(r1.p - r0.p, _yaw_frame(yaw) @ o[:3], atol=1e-12)
+        np.testing.assert_allclose(r1.R, _yaw_frame(o[3]) @ r0.R, atol=1e-12)
+    a1, a2 = np.array([1.0, -1.0, 0.4, 0.5]), np.array([-0.5, 0.5, 1.0, -1.0])
+    moved, _ = two_steps([a1, a2])
+    o1, o2 = a1 * RESIDUAL_RANGE * 0.5, a2 * RESIDUAL_RANGE * 0.5
+    F = _yaw_frame(yaw)
+    for i, (r0, r1) in enumerate(zip(zero, moved)):
+        s = i * 1e-3
+        np.testing.assert_allclose(r1.p - r0.p, F @ (o1[:3] + (o2[:3] - o1[:3]) * s / 0.05), atol=1e-12)
+        np.testing.assert_allclose(r1.v[:3] - r0.v[:3], F @ (o2[:3] - o1[:3]) / 0.05, atol=1e-9)
+        assert abs(r1.v[5] - r0.v[5] - (o2[3] - o1[3]) / 0.05) < 1e-9
