@@ -124,3 +124,118 @@ def test_a_residual_that_changes_between_steps_ramps_from_the_last_one_at_its_ra
         np.testing.assert_allclose(r1.p - r0.p, F @ (o1[:3] + (o2[:3] - o1[:3]) * s / 0.05), atol=1e-12)
         np.testing.assert_allclose(r1.v[:3] - r0.v[:3], F @ (o2[:3] - o1[:3]) / 0.05, atol=1e-9)
         assert abs(r1.v[5] - r0.v[5] - (o2[3] - o1[3]) / 0.05) < 1e-9
+
+
+def test_every_observation_block_is_its_table_row_recomputed_from_pybullet():
+    """After a few steps (the arm moving, the estimate off the true hole by its default noise), each block of the
+    observation against PyBullet's tip link state (position, rotation, linear and angular velocity) expressed in the
+    estimated hole frame H: p_tip = Hᵀ(p − p̂), e_R = Hᵀ log(R_h Rᵀ), v_tip = Hᵀ[ṗ; ω], the estimate's mouth and yaw,
+    γ in H (moment about the tip), depth = ẑ − z, the phase's one-hot, q and q̇; and the goal (distance_to_goal) is
+    90 % of the depth below the true mouth, on the true axis."""
+    import pybullet as pb
+    from scipy.spatial.transform import Rotation
+
+    from robot_envs.tasks.insertion import PHASES, peg_down_rotation
+
+    env = PegInHoleEnv(controller="impedance", ft_noise_std=0.0)
+    try:
+        env.reset(seed=101)
+        for a in ([0.5, -0.5, 0.3, 0.8], [0.2, 0.4, -0.5, -0.6], [0.0, 0.3, 0.0, 0.9]):
+            obs, _, _, _, info = env.step(np.array(a))
+        q, qd = env.robot.state()
+        s = pb.getLinkState(env.robot.body, env.robot.link_index["robot_envs_peg_tip"], computeLinkVelocity=1,
+                            computeForwardKinematics=1, physicsClientId=env.robot._cid)
+        p, R = env.robot.link_pose("robot_envs_peg_tip")
+        v, w = np.array(s[6]), np.array(s[7])
+        est_p, est_yaw = env.hole_estimate
+        H = _yaw_frame(est_yaw)
+        assert abs(est_yaw) > 0.01  # a frame that is not the world's
+        np.testing.assert_allclose(obs[0:3], H.T @ (p - est_p), atol=2e-6)
+        np.testing.assert_allclose(obs[3:6], H.T @ Rotation.from_matrix(peg_down_rotation(est_yaw) @ R.T).as_rotvec(), atol=2e-5)
+        np.testing.assert_allclose(obs[6:9], H.T @ v, atol=2e-5)
+        np.testing.assert_allclose(obs[9:12], H.T @ w, atol=2e-4)
+        np.testing.assert_allclose(obs[12:17], np.r_[est_p, np.cos(est_yaw), np.sin(est_yaw)], atol=1e-6)
+        gamma = info["wrench"]
+        np.testing.assert_allclose(obs[17:23], np.r_[H.T @ gamma[:3], H.T @ gamma[3:]], atol=1e-5)
+        assert abs(obs[23] - (est_p[2] - p[2])) < 2e-6
+        np.testing.assert_array_equal(obs[24:30], np.eye(len(PHASES))[PHASES.index(info["phase"])])
+        np.testing.assert_allclose(obs[30:], np.r_[q, qd], atol=1e-6)
+        true_p, _ = env.hole_true
+        goal = true_p - np.array([0.0, 0.0, 0.9 * env.depth])
+        assert abs(info["distance_to_goal"] - np.linalg.norm(p - goal)) < 2e-6
+    finally:
+        env.close()
+
+
+def test_the_press_goal_is_the_press_point_on_the_true_top_face():
+    env = PegInHoleEnv(controller="impedance", task="press")
+    try:
+        env.reset(seed=100)
+        _, _, _, _, info = env.step(np.zeros(4))
+        true_p, true_yaw = env.hole_true
+        goal = true_p + 0.03 * np.array([np.cos(true_yaw), np.sin(true_yaw), 0.0])  # press_offset 3 cm along H's x
+        assert abs(true_yaw) > 0.01
+        p, _ = env.robot.link_pose("robot_envs_peg_tip")
+        assert abs(info["distance_to_goal"] - np.linalg.norm(p - goal)) < 2e-6
+    finally:
+        env.close()
+
+
+def test_success_and_depth_are_judged_in_the_tilted_hole():
+    """hole_tilt_noise: insertion_depth = −(R_blockᵀ(p_tip − p_mouth))_z with R_block the orientation PyBullet holds
+    for the block's bodies (tilted), not the level hole's frame."""
+    import pybullet as pb
+
+    env = PegInHoleEnv(controller="impedance", hole_tilt_noise=0.1)
+    try:
+        env.reset(seed=100)
+        _, _, _, _, info = env.step(np.zeros(4))
+        assert np.linalg.norm(info["hole_tilt"]) > 0.05
+        _, quat = pb.getBasePositionAndOrientation(env.block.bodies[0], physicsClientId=env.world.client)
+        R_block = np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        p, _ = env.robot.link_pose("robot_envs_peg_tip")
+        true_p, true_yaw = env.hole_true
+        tilted = -(R_block.T @ (p - true_p))[2]
+        level = -(_yaw_frame(true_yaw).T @ (p - true_p))[2]
+        assert abs(info["insertion_depth"] - tilted) < 2e-6 and abs(tilted - level) > 1e-4
+    finally:
+        env.close()
+
+
+def test_success_thresholds_from_both_sides():
+    """insert: the true tip inside the true hole's section ((size + clearance)/2 of its axis, each way) at ≥ 90 % of
+    the depth below the true mouth; press: |−γ_z − F| ≤ 5 % of F. The tip is put there by the plant's inverse
+    kinematics and the observation computed at that state (no physics step)."""
+    from robot_envs.tasks.insertion import peg_down_rotation
+
+    env = PegInHoleEnv(controller="impedance")
+    try:
+        env.reset(seed=100)
+        q0, qd0 = env.robot.state()
+        true_p, true_yaw = env.hole_true
+        H, half = _yaw_frame(true_yaw), (env.peg_spec.size + env.clearance) / 2
+
+        def success_at(local):
+            q, ok = env.plant_model.inverse_kinematics(true_p + H @ local, peg_down_rotation(true_yaw), q0)
+            assert ok
+            return env._observe(q, np.zeros_like(qd0))[1]
+
+        for depth, expected in [(0.9 * env.depth - 5e-4, False), (0.9 * env.depth + 5e-4, True)]:
+            info = success_at(np.array([0.0, 0.0, -depth]))
+            assert info["is_success"] is expected and abs(info["insertion_depth"] - depth) < 1e-6
+        for axis in (0, 1):
+            for lateral, expected in [(half - 5e-4, True), (half + 5e-4, False)]:
+                local = np.array([0.0, 0.0, -env.depth])
+                local[axis] = lateral
+                assert success_at(local)["is_success"] is expected, (axis, lateral)
+    finally:
+        env.close()
+    env = PegInHoleEnv(controller="impedance", task="press", force_setpoint=12.0)
+    try:
+        env.reset(seed=100)
+        q, qd = env.robot.state()
+        for fz, expected in [(-12.0 * 1.04, True), (-12.0 * 0.96, True), (-12.0 * 1.06, False), (-12.0 * 0.94, False), (12.0, False)]:
+            env._gamma = np.array([0.0, 0.0, fz, 0.0, 0.0, 0.0])
+            assert env._observe(q, qd)[1]["is_success"] is expected, fz
+    finally:
+        env.close()
