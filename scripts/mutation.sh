@@ -46,7 +46,7 @@ case "$target" in
   # The two envs' step code (not reset's placement): PegInHole's plan, step, reward, end, observation and info;
   # VisualServo's step, reward, observation, info, command, gate, arm motion, measurement and success hold.
   peg_env)     mutate="robot_envs/envs/peg_in_hole.py robot_envs/envs/peg_observation.py"
-               tests="tests/test_peg_env.py tests/test_peg_sensor.py tests/test_peg_tiers.py"
+               tests="tests/test_peg_env.py tests/test_peg_sensor.py tests/test_peg_tiers.py tests/test_peg_step.py"
                names="robot_envs.envs.peg_in_hole.*_plan__* robot_envs.envs.peg_in_hole.*ǁstep__* robot_envs.envs.peg_in_hole.*_reward__*
                       robot_envs.envs.peg_in_hole.*_ended__* robot_envs.envs.peg_observation.*_observe__* robot_envs.envs.peg_observation.*_goal__*
                       robot_envs.envs.peg_observation.*_episode_info__* robot_envs.envs.peg_observation.*_yaw_frame__*" ;;

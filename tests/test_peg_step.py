@@ -8,8 +8,14 @@ from __future__ import annotations
 import numpy as np
 
 import robot_envs  # noqa: F401
-from robot_envs.envs.peg_in_hole import RESIDUAL_RANGE, SETPOINT_RANGE_XY, SETPOINT_YAW, PegInHoleEnv, _yaw_frame
+from robot_envs.envs.peg_in_hole import RESIDUAL_RANGE, SETPOINT_RANGE_XY, SETPOINT_YAW, PegInHoleEnv
 from robot_envs.envs.peg_observation import START_HEIGHT
+
+
+def _yaw_frame(yaw):
+    """R_z(ψ), written out here (the env's own helper is under test)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class Spy:
@@ -237,5 +243,47 @@ def test_success_thresholds_from_both_sides():
         for fz, expected in [(-12.0 * 1.04, True), (-12.0 * 0.96, True), (-12.0 * 1.06, False), (-12.0 * 0.94, False), (12.0, False)]:
             env._gamma = np.array([0.0, 0.0, fz, 0.0, 0.0, 0.0])
             assert env._observe(q, qd)[1]["is_success"] is expected, fz
+    finally:
+        env.close()
+
+
+def test_encoder_noise_reaches_the_strategys_kinematics():
+    """encoder_noise_std σ = 1 mrad: the tip the strategy is given is the kinematics of a noisy q — off the true tip by
+    about σ times the arm's reach (not 0, not centimetres)."""
+    env = PegInHoleEnv(controller="impedance", encoder_noise_std=1e-3)
+    try:
+        env.reset(seed=100)
+        given, update = [], env.strategy.update
+        env.strategy.update = lambda tip, *a, **k: (given.append(tip.copy()), update(tip, *a, **k))[1]
+        off = []
+        for _ in range(3):
+            q = env.robot.state()[0].copy()
+            env.step(np.zeros(4))
+            off.append(np.linalg.norm(given[-1] - env.model.forward_kinematics(q)[0]))
+        assert all(1e-5 < d < 5e-3 for d in off), off
+    finally:
+        env.close()
+
+
+def test_an_unstable_step_returns_the_last_observation():
+    """A controller whose torque is NaN: the step is flagged unstable, truncated, and its observation is the last
+    finite one (the table's promise: the observation stays finite)."""
+
+    class Kick:
+        diagnostics = {}
+
+        def reset(self):
+            pass
+
+        def __call__(self, state, reference, residual=None):
+            return np.full(len(state.q), np.nan)
+
+    env = PegInHoleEnv(controller="impedance")
+    try:
+        first, _ = env.reset(seed=100)
+        env.controller = Kick()
+        obs, _, terminated, truncated, info = env.step(np.zeros(4))
+        assert info["unstable"] and truncated and not terminated
+        np.testing.assert_array_equal(obs, first)
     finally:
         env.close()
