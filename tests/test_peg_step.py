@@ -6,6 +6,7 @@ scripts/mutation.sh peg_env."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import robot_envs  # noqa: F401
 from robot_envs.envs.peg_in_hole import RESIDUAL_RANGE, SETPOINT_RANGE_XY, SETPOINT_YAW, PegInHoleEnv
@@ -285,5 +286,34 @@ def test_an_unstable_step_returns_the_last_observation():
         obs, _, terminated, truncated, info = env.step(np.zeros(4))
         assert info["unstable"] and truncated and not terminated
         np.testing.assert_array_equal(obs, first)
+    finally:
+        env.close()
+
+
+def test_the_reward_terms_are_written_out_and_a_force_limit_ends_the_episode():
+    """r = −d/distance_scale − force_weight (peak/force_limit)² − action_weight ‖a‖²/dim a + success_bonus·success
+    − force_limit_penalty·exceeded, each term in info["reward_<term>"] and their sum the reward, the peak being the
+    step's 5 ms-mean contact force (info["contact_force"]); a step that exceeds force_limit ends the episode
+    (truncated, penalised; a further step raises)."""
+    env = PegInHoleEnv(controller="impedance", force_limit=4.0, distance_scale=0.07, force_weight=2.0, action_weight=0.3,
+                       success_bonus=7.0, force_limit_penalty=11.0)
+    try:
+        env.reset(seed=100)
+        a = np.array([0.5, -0.2, 0.1, 0.3])
+        for _ in range(80):
+            _, reward, terminated, truncated, info = env.step(a)
+            peak = float(np.linalg.norm(info["contact_force"]))
+            expected = {"distance": -info["distance_to_goal"] / 0.07, "force": -2.0 * (peak / 4.0) ** 2,
+                        "action": -0.3 * float(a @ a) / 4, "success": 7.0 * info["is_success"],
+                        "force_limit": -11.0 * info["force_limit_exceeded"], "unstable": 0.0}
+            assert {k for k in info if k.startswith("reward_")} == {f"reward_{k}" for k in expected}
+            for k, v in expected.items():
+                assert abs(info[f"reward_{k}"] - v) < 1e-9, (k, info[f"reward_{k}"], v)
+            assert abs(reward - sum(expected.values())) < 1e-9
+            if truncated:
+                break
+        assert info["force_limit_exceeded"] and truncated and not terminated and peak > 4.0
+        with pytest.raises(RuntimeError, match="the episode has ended"):
+            env.step(a)
     finally:
         env.close()
