@@ -231,7 +231,7 @@ def test_success_thresholds_from_both_sides():
             info = success_at(np.array([0.0, 0.0, -depth]))
             assert info["is_success"] is expected and abs(info["insertion_depth"] - depth) < 1e-6
         for axis in (0, 1):
-            for lateral, expected in [(half - 5e-4, True), (half + 5e-4, False)]:
+            for lateral, expected in [(half - 2e-4, True), (half + 2e-4, False)]:  # the clearance is 0.5 mm
                 local = np.array([0.0, 0.0, -env.depth])
                 local[axis] = lateral
                 assert success_at(local)["is_success"] is expected, (axis, lateral)
@@ -310,9 +310,11 @@ def test_the_reward_terms_are_written_out_and_a_force_limit_ends_the_episode():
             for k, v in expected.items():
                 assert abs(info[f"reward_{k}"] - v) < 1e-9, (k, info[f"reward_{k}"], v)
             assert abs(reward - sum(expected.values())) < 1e-9
+            assert info["normal_force"] == pytest.approx(-info["wrench"][2], abs=1e-12)  # −f_z: pushing down is > 0
             if truncated:
                 break
         assert info["force_limit_exceeded"] and truncated and not terminated and peak > 4.0
+        assert info["normal_force"] > 1.0  # in contact, pushing down on the block
         with pytest.raises(RuntimeError, match="the episode has ended"):
             env.step(a)
     finally:
