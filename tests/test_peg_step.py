@@ -311,6 +311,7 @@ def test_the_reward_terms_are_written_out_and_a_force_limit_ends_the_episode():
                 assert abs(info[f"reward_{k}"] - v) < 1e-9, (k, info[f"reward_{k}"], v)
             assert abs(reward - sum(expected.values())) < 1e-9
             assert info["normal_force"] == pytest.approx(-info["wrench"][2], abs=1e-12)  # −f_z: pushing down is > 0
+            np.testing.assert_array_equal(info["controller"]["drive_wrench"], env.controller.diagnostics["drive_wrench"])
             if truncated:
                 break
         assert info["force_limit_exceeded"] and truncated and not terminated and peak > 4.0
