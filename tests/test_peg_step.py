@@ -320,3 +320,21 @@ def test_the_reward_terms_are_written_out_and_a_force_limit_ends_the_episode():
             env.step(a)
     finally:
         env.close()
+
+
+def test_viscous_friction_reaches_the_plant_every_physics_step():
+    """viscous_friction F_v: every physics step sends the controller's torque plus −F_v q̇ (the true velocity) to
+    the plant, which the controller does not know."""
+    env = PegInHoleEnv(controller="impedance", viscous_friction=3.0)
+    try:
+        env.reset(seed=100)
+        sent, apply = [], env.robot.apply_torque
+        env.robot.apply_torque = lambda tau, disturbance=None: (sent.append((disturbance, env.robot.state()[1].copy())),
+                                                               apply(tau, disturbance))[1]
+        env.step(np.zeros(4))
+        assert len(sent) == env.frame_skip
+        for disturbance, qd in sent:
+            np.testing.assert_allclose(disturbance, -3.0 * qd, rtol=0, atol=1e-12)
+        assert max(np.abs(qd).max() for _, qd in sent) > 1e-3  # the arm moves: the term is not zero
+    finally:
+        env.close()
