@@ -286,6 +286,17 @@ def test_an_unstable_step_returns_the_last_observation():
         obs, _, terminated, truncated, info = env.step(np.zeros(4))
         assert info["unstable"] and truncated and not terminated
         np.testing.assert_array_equal(obs, first)
+        assert info["is_success"] is False and np.isnan([info["insertion_depth"], info["distance_to_goal"], info["normal_force"]]).all()
+        assert info["wrench"].shape == (6,) and np.isnan(info["wrench"]).all()
+        with pytest.raises(RuntimeError, match="the episode has ended"):
+            env.step(np.zeros(4))
+    finally:
+        env.close()
+    env = PegInHoleEnv(controller="impedance", episode_seconds=0.15)  # 3 env steps of 50 ms
+    try:
+        env.reset(seed=100)
+        ends = [env.step(np.zeros(4))[3] for _ in range(3)]
+        assert ends == [False, False, True]
     finally:
         env.close()
 
@@ -299,9 +310,18 @@ def test_the_reward_terms_are_written_out_and_a_force_limit_ends_the_episode():
                        success_bonus=7.0, force_limit_penalty=11.0)
     try:
         env.reset(seed=100)
+        forces, contact = [], env.block.contact
+        env.block.contact = lambda robot: (lambda out: (forces.append(np.array(out[0], float)), out)[1])(contact(robot))
         a = np.array([0.5, -0.2, 0.1, 0.3])
         for _ in range(80):
+            start = len(forces)
             _, reward, terminated, truncated, info = env.step(a)
+            # The step's peak: the largest norm of the 5 ms (5-sample) mean of the block's force vector, and its mean.
+            F = np.vstack([np.zeros((4, 3)), np.array(forces)])
+            means = [F[k:k + 5].mean(axis=0) for k in range(start, len(forces))]
+            k = int(np.argmax([np.linalg.norm(m) for m in means]))
+            if np.linalg.norm(means[k]) > 0:
+                np.testing.assert_allclose(info["contact_force"], means[k], rtol=0, atol=1e-12)
             peak = float(np.linalg.norm(info["contact_force"]))
             expected = {"distance": -info["distance_to_goal"] / 0.07, "force": -2.0 * (peak / 4.0) ** 2,
                         "action": -0.3 * float(a @ a) / 4, "success": 7.0 * info["is_success"],
