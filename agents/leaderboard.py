@@ -388,11 +388,13 @@ def _learner_tune(config, spec, controller, out, variant, echo) -> None:
     study = optuna.create_study(study_name=f"{spec.key}_{variant}", storage=f"sqlite:///{os.path.abspath(os.path.join(where, 'study.db'))}",
                                 load_if_exists=True, direction="maximize", sampler=optuna.samplers.TPESampler(seed=0))
     space = residual_space(spec.key) if variant == "residual" else scratch_space(spec.key)
-    if not study.trials:  # the first trial: the packaged configuration (its values inside the space)
-        study.enqueue_trial(packaged_params(config, spec, space), user_attrs={"packaged": True})
-    for stale in [t for t in study.trials if t.state == optuna.trial.TrialState.RUNNING]:
-        study.tell(stale.number, state=optuna.trial.TrialState.FAIL)  # a stop mid-trial: its run continues under the same params
+    State = optuna.trial.TrialState
+    for stale in [t for t in study.trials if t.state == State.RUNNING]:
+        study.tell(stale.number, state=State.FAIL)  # a stop mid-trial: its run continues under the same params
         study.enqueue_trial(stale.params, user_attrs=dict(stale.user_attrs))
+    if not any(t.user_attrs.get("packaged") and t.state != State.FAIL for t in study.trials):
+        # the first trial: the packaged configuration (its values inside the space), also after a crash inside it
+        study.enqueue_trial(packaged_params(config, spec, space), user_attrs={"packaged": True})
     steps = config.scratch_timesteps or max(config.timesteps // 2, 1)
     episodes = spec.tuning_seeds[: config.scratch_episodes]
     env_kwargs, name = _learner_env(config, out, variant, controller)
