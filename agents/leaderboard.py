@@ -77,6 +77,10 @@ RESIDUAL_ENV = {
     "visual": {"env_kwargs.step_cost": ("float", (0.0, 2.0)), "env_kwargs.progress_weight": ("float", (0.0, 2.0)),
                "env_kwargs.residual_scale": ("float", (0.1, 1.0))},
 }
+#: Tuning seeds per trial of a tracking env's baseline study: with 5, JointTracking-hard's study chose rates (adaptive
+#: with friction terms, γ 75, γ_f 217) that held on its 5 seeds and diverged on 19 of 100 benchmark seeds (a 19 %
+#: divergence passes 5 seeds unseen 35 % of the time, 20 seeds 1.5 %); the median pruner keeps trials affordable.
+TRACKING_TUNE_EPISODES = 20
 #: Training seeds of each learner study's trials: 10, 11, … (never those of the leaderboard's runs, 0 … seeds − 1).
 SCRATCH_TUNE_SEED0 = 10
 MAX_SCRATCH_TRIALS = 30  # training seed 39 is the last whose env seeds stay below the validation seeds (agents.envs)
@@ -87,7 +91,7 @@ class LeaderboardConfig:
     """env: an env key (a tier's, e.g. joint_hard); controller: the baseline (default BEST_BASELINES, else the row's
     default); seeds: training seeds per learner; timesteps: env steps per run; eval_episodes: how many benchmark seeds;
     tune_budget: the baseline study's env steps (None: timesteps); tune_episodes: tuning seeds per trial (None: 10 for
-    an env judged by success, 5 otherwise); scratch_trials, scratch_timesteps (None: half of timesteps), scratch_episodes:
+    an env judged by success, TRACKING_TUNE_EPISODES otherwise); scratch_trials, scratch_timesteps (None: half of timesteps), scratch_episodes:
     scratch's study; config: a YAML merged over the packaged entry for both learners (as train --config); env_kwargs:
     env arguments for every stage (over the tier's; e.g. shorter episodes for a quick look); out: default
     runs/leaderboard/<env>_<controller>_<algo>; stages: which of STAGES to run; docs: write the docs' copies."""
@@ -189,7 +193,7 @@ def _tune(config, spec, controller, out, echo) -> None:
     if os.path.isfile(os.path.join(where, GAINS_FILE)):
         echo(f"leaderboard: tune: done ({os.path.join(where, GAINS_FILE)})")
         return
-    episodes = config.tune_episodes or (10 if spec.success else 5)
+    episodes = config.tune_episodes or (10 if spec.success else TRACKING_TUNE_EPISODES)
     tune(TuneConfig(env=spec.key, controller=controller, trials=None, budget_steps=config.tune_budget or config.timesteps,
                     episodes=episodes, env_kwargs=dict(config.env_kwargs or {}), out=where, resume=os.path.exists(os.path.join(where, STUDY_FILE))), echo=echo)
 
