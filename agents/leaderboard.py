@@ -77,10 +77,11 @@ RESIDUAL_ENV = {
     "visual": {"env_kwargs.step_cost": ("float", (0.0, 2.0)), "env_kwargs.progress_weight": ("float", (0.0, 2.0)),
                "env_kwargs.residual_scale": ("float", (0.1, 1.0))},
 }
-#: Tuning seeds per trial of a tracking env's baseline study: with 5, JointTracking-hard's study chose rates (adaptive
-#: with friction terms, γ 75, γ_f 217) that held on its 5 seeds and diverged on 19 of 100 benchmark seeds (a 19 %
-#: divergence passes 5 seeds unseen 35 % of the time, 20 seeds 1.5 %); the median pruner keeps trials affordable.
-TRACKING_TUNE_EPISODES = 20
+#: Tuning seeds per trial of a tracking env's baseline study (all ten the tracking envs have): with 5, JointTracking-hard's
+#: study chose rates (adaptive with friction terms, γ 75, γ_f 217) that held on its 5 seeds and diverged on 19 of 100
+#: benchmark seeds (a 19 % divergence passes 5 seeds unseen 35 % of the time, 10 seeds 12 %); the median pruner keeps
+#: trials affordable.
+TRACKING_TUNE_EPISODES = 10
 #: Training seeds of each learner study's trials: 10, 11, … (never those of the leaderboard's runs, 0 … seeds − 1).
 SCRATCH_TUNE_SEED0 = 10
 MAX_SCRATCH_TRIALS = 30  # training seed 39 is the last whose env seeds stay below the validation seeds (agents.envs)
@@ -133,6 +134,8 @@ def check(config: LeaderboardConfig) -> tuple:
         raise ValueError(f"seeds must be <= {SCRATCH_TUNE_SEED0} (training seeds {SCRATCH_TUNE_SEED0}… are scratch's tuning trials'), got {config.seeds}")
     if config.scratch_trials > MAX_SCRATCH_TRIALS:
         raise ValueError(f"scratch_trials must be <= {MAX_SCRATCH_TRIALS}, got {config.scratch_trials}")
+    if config.tune_episodes is not None and not 1 <= config.tune_episodes <= len(spec.tuning_seeds):
+        raise ValueError(f"tune_episodes {config.tune_episodes}: the env has {len(spec.tuning_seeds)} tuning seeds (1 … {len(spec.tuning_seeds)})")
     if config.eval_episodes > len(spec.benchmark_seeds):
         raise ValueError(f"eval_episodes {config.eval_episodes}: the env has {len(spec.benchmark_seeds)} benchmark seeds")
     unknown = [s for s in config.stages if s not in STAGES]

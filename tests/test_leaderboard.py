@@ -49,6 +49,8 @@ def test_bad_input_names_the_problem(tmp_path):
         check(config(tmp_path, seeds=11))
     with pytest.raises(ValueError, match="eval_episodes 101: the env has 100 benchmark seeds"):
         check(config(tmp_path, eval_episodes=101))
+    with pytest.raises(ValueError, match="tune_episodes 11: the env has 10 tuning seeds"):
+        check(config(tmp_path, tune_episodes=11))
     with pytest.raises(ValueError, match="scratch_trials must be <= 30"):
         check(config(tmp_path, scratch_trials=31))
     with pytest.raises(FileNotFoundError, match="run the tune stage first"):

@@ -466,7 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--timesteps", type=int, default=100_000, help="env steps per learner run (default: 100000)")
     lb.add_argument("--eval-episodes", type=int, default=100, help="benchmark seeds 20000… every policy runs on (default: 100)")
     lb.add_argument("--tune-budget", type=int, help="env steps of the baseline's study (default: --timesteps)")
-    lb.add_argument("--tune-episodes", type=int, help="tuning seeds per baseline trial (default: 10 for success, 20 for error)")
+    lb.add_argument("--tune-episodes", type=int, help="tuning seeds per baseline trial (default: 10)")
     lb.add_argument("--scratch-trials", type=int, default=8, help="each learner study's runs, the residual's and scratch's (default: 8)")
     lb.add_argument("--scratch-timesteps", type=int, help="env steps per scratch tuning run (default: half of --timesteps)")
     lb.add_argument("--scratch-episodes", type=int, default=10, help="tuning seeds a scratch trial is scored on (default: 10)")
