@@ -336,6 +336,10 @@ SUPERSEDED = {
                               "adaptation rates (its tune stage searched ω_n and ζ only; the command above now runs the new "
                               "search). With friction=True the tuned law is ~3× better on tuning seeds, so this baseline was "
                               "not the best an engineer would ship: kept for its residual runs (the packaged configuration)."),
+    "joint_hard_fric5": ("Superseded: the first tune with the friction switch, on 5 tuning seeds per trial (the default then; "
+                         "`--tune-episodes 5` reproduces it): its rates held on those 5 seeds and diverged on 19 of the 100 "
+                         "benchmark seeds, a baseline no engineer would ship; the study now scores each trial on all 10 "
+                         "tuning seeds. Its residual study had not finished a trial."),
 }
 
 
