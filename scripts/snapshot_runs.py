@@ -1,0 +1,86 @@
+"""Keep the resumable state of long runs on a git branch, so that a machine restart that keeps only the repository
+loses no finished stage: runs/'s small files (studies, configs, JSON, logs, finished models; no replay buffer) as
+the one commit of the branch `runs-state` (replaced at each snapshot, no history kept), and back.
+
+    python scripts/snapshot_runs.py save [--under runs/leaderboard]   # runs/ → branch runs-state
+    python scripts/snapshot_runs.py restore                           # branch runs-state → runs/ (never overwrites)
+
+A study's SQLite file is copied with SQLite's backup API (a consistent copy while the study writes to it). The working
+tree and the index of the checkout are not touched (a temporary index is used)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import sqlite3
+import subprocess
+import sys
+import tempfile
+
+BRANCH = "runs-state"
+KEEP = (".json", ".yaml", ".db", ".log", ".csv", ".txt", ".png", "model.zip", "vecnormalize.pkl")
+LIMIT = 20 * 2**20  # bytes: a bigger file (a replay buffer, a video) is left out
+
+
+def _git(*args, env=None, cwd=None) -> str:
+    done = subprocess.run(["git", *args], check=True, text=True, env=env, cwd=cwd, stdout=subprocess.PIPE)
+    return (done.stdout or "").strip()
+
+
+def save(under: str) -> None:
+    if not os.path.isdir(under):
+        sys.exit(f"snapshot: {under} is not a directory")
+    with tempfile.TemporaryDirectory() as tmp:
+        stage = os.path.join(tmp, "tree")
+        n = 0
+        for root, _, files in os.walk(under):
+            for name in files:
+                src = os.path.join(root, name)
+                if not name.endswith(KEEP) or os.path.getsize(src) > LIMIT:
+                    continue
+                dst = os.path.join(stage, src)
+                os.makedirs(os.path.dirname(dst), exist_ok=True)
+                if name.endswith(".db"):
+                    with sqlite3.connect(src) as a, sqlite3.connect(dst) as b:
+                        a.backup(b)
+                else:
+                    shutil.copy2(src, dst)
+                n += 1
+        env = {**os.environ, "GIT_INDEX_FILE": os.path.join(tmp, "index"), "GIT_WORK_TREE": stage,
+               "GIT_DIR": os.path.abspath(_git("rev-parse", "--git-common-dir"))}
+        _git("add", "-f", "-A", ".", env=env, cwd=stage)
+        tree = _git("write-tree", env=env)
+        commit = _git("commit-tree", tree, "-m", f"runs snapshot of {under}: {n} files", env=env)
+        _git("update-ref", f"refs/heads/{BRANCH}", commit)
+    print(f"snapshot: {n} files of {under} → branch {BRANCH} ({commit[:8]})")
+
+
+def restore() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        subprocess.run(f"git archive {BRANCH} | tar -x -C {tmp}", shell=True, check=True)
+        n = skipped = 0
+        for root, _, files in os.walk(tmp):
+            for name in files:
+                src = os.path.join(root, name)
+                dst = os.path.relpath(src, tmp)
+                if os.path.exists(dst):
+                    skipped += 1
+                    continue
+                os.makedirs(os.path.dirname(dst), exist_ok=True)
+                shutil.copy2(src, dst)
+                n += 1
+    print(f"snapshot: {n} files restored from branch {BRANCH} ({skipped} present, kept)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("action", choices=("save", "restore"))
+    parser.add_argument("--under", default="runs/leaderboard", help="the directory to keep (default runs/leaderboard)")
+    args = parser.parse_args()
+    os.chdir(_git("rev-parse", "--show-toplevel"))
+    save(args.under) if args.action == "save" else restore()
+
+
+if __name__ == "__main__":
+    main()
