@@ -131,7 +131,8 @@ def _verdicts(spec, rows: dict, baselines: dict, tune: dict | None) -> list[str]
         kept = "the default kept (no trial beat it)" if not tune["gains"] else f"gains {_fmt(tune['gains'])}"
         lines.append(f"Tuning ({tune['trials']} trials, {tune['env_steps']} env steps on tuning seeds {tune['seeds'][0]}–{tune['seeds'][-1]}): "
                      f"objective {tune['default_objective']:.4g} → {tune['objective']:.4g}, {kept} — tuned ≥ default on the tuning "
-                     f"seeds: **{'met' if tune['objective'] >= tune['default_objective'] else 'not met'}**.")
+                     f"seeds: **{'met' if tune['objective'] >= tune['default_objective'] else 'not met'}**."
+                     + (f" (gains.json restored from {tune['restored_from']}.)" if tune.get("restored_from") else ""))
     for policy, who in (("residual", "Residual"), ("residual_packaged", "Residual with the packaged config")):
         residual = rows.get(policy)
         if tuned is not None and residual is not None:

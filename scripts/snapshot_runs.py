@@ -1,6 +1,7 @@
 """Keep the resumable state of long runs on a git branch, so that a machine restart that keeps only the repository
-loses no finished stage: runs/'s small files (studies, configs, JSON, logs, finished models; no replay buffer) as
-the one commit of the branch `runs-state` (replaced at each snapshot, no history kept), and back.
+loses no finished stage: runs/'s small files (studies, configs, JSON, logs, models and replay buffers — of a
+run's checkpoints only the newest) as the one commit of the branch `runs-state` (replaced at each snapshot, no
+history kept), and back.
 
     python scripts/snapshot_runs.py save [--under runs/leaderboard]   # runs/ → branch runs-state
     python scripts/snapshot_runs.py restore                           # branch runs-state → runs/ (never overwrites)
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import sqlite3
 import subprocess
@@ -19,8 +21,15 @@ import sys
 import tempfile
 
 BRANCH = "runs-state"
-KEEP = (".json", ".yaml", ".db", ".log", ".csv", ".txt", ".png", "model.zip", "vecnormalize.pkl")
-LIMIT = 20 * 2**20  # bytes: a bigger file (a replay buffer, a video) is left out
+KEEP = (".json", ".yaml", ".db", ".log", ".csv", ".txt", ".png", ".zip", ".pkl")
+LIMIT = 40 * 2**20  # bytes: a bigger file (a long run's replay buffer, a video) is left out
+STEPS = re.compile(r"_(\d+)_steps\.")
+
+
+def _newest_checkpoint(files: list[str]) -> list[str]:
+    """Of a checkpoints/ directory's files (rl_model[_kind]_<steps>_steps.<ext>), those of the newest steps."""
+    steps = [int(m.group(1)) for m in map(STEPS.search, files) if m]
+    return [f for f in files if (m := STEPS.search(f)) is None or int(m.group(1)) == max(steps)]
 
 
 def _git(*args, env=None, cwd=None) -> str:
@@ -35,6 +44,8 @@ def save(under: str) -> None:
         stage = os.path.join(tmp, "tree")
         n = 0
         for root, _, files in os.walk(under):
+            if os.path.basename(root) == "checkpoints":
+                files = _newest_checkpoint(files)
             for name in files:
                 src = os.path.join(root, name)
                 if not name.endswith(KEEP) or os.path.getsize(src) > LIMIT:
