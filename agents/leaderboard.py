@@ -9,8 +9,8 @@ Stages, in order, each resumable (the same command with the same --out continues
                   for a tier, the same two on the env it is a tier of: its nominal error) → <out>/baselines.json
     residual_tune Optuna TPE over the residual's γ, learning rate, network width, the env's reward weights and the
                   residual's range (residual_scale), on the tuned baseline: `scratch_trials` runs of `scratch_timesteps`
-                  each on training seeds 10, 11, …, each scored at its end on the env's tuning seeds
-                  (robot_envs.tools.tune's objective); its first trial is the packaged configuration (agents/configs:
+                  each on training seeds 10, 11, …, each scored at its end on tuning seeds the baseline's study did
+                  not choose on (learner_seeds; robot_envs.tools.tune's objective); its first trial is the packaged configuration (agents/configs:
                   those of its values inside the space) → <out>/residual_tune/{study.db, config.yaml, best.json}
     residual      `seeds` runs of the residual with residual_tune's configuration on the tuned baseline, training
                   seeds 0 … seeds − 1 → <out>/residual/s<k>/, each then run on the benchmark seeds (benchmark.json)
@@ -82,6 +82,9 @@ RESIDUAL_ENV = {
 #: benchmark seeds (a 19 % divergence passes 5 seeds unseen 35 % of the time, 10 seeds 12 %); the median pruner keeps
 #: trials affordable.
 TRACKING_TUNE_EPISODES = 10
+#: Tuning seeds a learner study scores each trial on, for an env judged by success (a tracking env: all its ten): one
+#: trial's rate on 10 episodes has a standard error of ~15 points, too coarse to choose among 8 trials.
+SUCCESS_LEARNER_EPISODES = 20
 #: Training seeds of each learner study's trials: 10, 11, … (never those of the leaderboard's runs, 0 … seeds − 1).
 SCRATCH_TUNE_SEED0 = 10
 MAX_SCRATCH_TRIALS = 30  # training seed 39 is the last whose env seeds stay below the validation seeds (agents.envs)
@@ -93,7 +96,9 @@ class LeaderboardConfig:
     default); seeds: training seeds per learner; timesteps: env steps per run; eval_episodes: how many benchmark seeds;
     tune_budget: the baseline study's env steps (None: timesteps); tune_episodes: tuning seeds per trial (None: 10 for
     an env judged by success, TRACKING_TUNE_EPISODES otherwise); scratch_trials, scratch_timesteps (None: half of timesteps), scratch_episodes:
-    scratch's study; config: a YAML merged over the packaged entry for both learners (as train --config); env_kwargs:
+    each learner study's (None: SUCCESS_LEARNER_EPISODES for an env judged by success, its tuning seeds otherwise; they
+    are the tuning seeds after those the baseline's study chose on, where enough remain: learner_seeds); config: a
+    YAML merged over the packaged entry for both learners (as train --config); env_kwargs:
     env arguments for every stage (over the tier's; e.g. shorter episodes for a quick look); out: default
     runs/leaderboard/<env>_<controller>_<algo>; stages: which of STAGES to run; docs: write the docs' copies."""
 
@@ -107,7 +112,7 @@ class LeaderboardConfig:
     tune_episodes: int | None = None
     scratch_trials: int = 8
     scratch_timesteps: int | None = None
-    scratch_episodes: int = 10
+    scratch_episodes: int | None = None
     config: str | None = None
     env_kwargs: dict | None = None
     n_envs: int = 1
@@ -128,6 +133,8 @@ def check(config: LeaderboardConfig) -> tuple:
     for name, low in (("seeds", 1), ("timesteps", 1), ("eval_episodes", 2), ("scratch_trials", 1), ("scratch_episodes", 1), ("workers", 1),
                       ("n_envs", 1)):
         value = getattr(config, name)
+        if name == "scratch_episodes" and value is None:
+            continue
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
             raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
     if config.seeds > SCRATCH_TUNE_SEED0:
@@ -136,6 +143,8 @@ def check(config: LeaderboardConfig) -> tuple:
         raise ValueError(f"scratch_trials must be <= {MAX_SCRATCH_TRIALS}, got {config.scratch_trials}")
     if config.tune_episodes is not None and not 1 <= config.tune_episodes <= len(spec.tuning_seeds):
         raise ValueError(f"tune_episodes {config.tune_episodes}: the env has {len(spec.tuning_seeds)} tuning seeds (1 … {len(spec.tuning_seeds)})")
+    if config.scratch_episodes is not None and config.scratch_episodes > len(spec.tuning_seeds):
+        raise ValueError(f"scratch_episodes {config.scratch_episodes}: the env has {len(spec.tuning_seeds)} tuning seeds (1 … {len(spec.tuning_seeds)})")
     if config.eval_episodes > len(spec.benchmark_seeds):
         raise ValueError(f"eval_episodes {config.eval_episodes}: the env has {len(spec.benchmark_seeds)} benchmark seeds")
     unknown = [s for s in config.stages if s not in STAGES]
@@ -403,7 +412,7 @@ def _learner_tune(config, spec, controller, out, variant, echo) -> None:
         # the first trial: the packaged configuration (its values inside the space), also after a crash inside it
         study.enqueue_trial(packaged_params(config, spec, space), user_attrs={"packaged": True})
     steps = config.scratch_timesteps or max(config.timesteps // 2, 1)
-    episodes = spec.tuning_seeds[: config.scratch_episodes]
+    episodes = learner_seeds(spec, config.scratch_episodes, (_read_json(os.path.join(out, "tune", "gains.json")) or {}).get("seeds", ()))
     env_kwargs, name = _learner_env(config, out, variant, controller)
 
     def objective(trial):
@@ -435,6 +444,17 @@ def _learner_tune(config, spec, controller, out, variant, echo) -> None:
                                                    "packaged_objective": packaged[0].value if packaged else None,
                                                    "trials_table": [{"params": t.params, "objective": t.value, **t.user_attrs} for t in complete]})
     echo(f"leaderboard: {stage}: {done} trials of {steps} steps; best objective {best.value:.4g} ({best.params}); {final}")
+
+
+def learner_seeds(spec, count: int | None, chosen_on=()) -> tuple[int, ...]:
+    """The tuning seeds a learner study scores its trials on: `count` (None: SUCCESS_LEARNER_EPISODES for an env judged
+    by success, else all its tuning seeds) of those the baseline's study did not choose its gains on (`chosen_on`) —
+    on those the tuned baseline is fitted (VisualServo-hard's: 90 % on them, 43 % on the benchmark seeds), which leaves
+    a residual little to show; the first tuning seeds where too few remain (the tracking envs' ten are all the
+    baseline's)."""
+    count = count if count is not None else (SUCCESS_LEARNER_EPISODES if spec.success else len(spec.tuning_seeds))
+    rest = [s for s in spec.tuning_seeds if s not in set(chosen_on)]
+    return tuple(rest[:count]) if len(rest) >= count else tuple(spec.tuning_seeds[:count])
 
 
 def _trial_seed(where: str, tag: str) -> int:

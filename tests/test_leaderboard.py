@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from agents.leaderboard import (LeaderboardConfig, check, leaderboard, learner_config_file, override, packaged_params, residual_space,
-                                scratch_space, tuned_gains, _trial_seed)
+                                scratch_space, tuned_gains, learner_seeds, _trial_seed)
 from robot_envs.core import seeds
 from robot_envs.core.env_table import ENVS
 
@@ -51,10 +51,22 @@ def test_bad_input_names_the_problem(tmp_path):
         check(config(tmp_path, eval_episodes=101))
     with pytest.raises(ValueError, match="tune_episodes 11: the env has 10 tuning seeds"):
         check(config(tmp_path, tune_episodes=11))
+    with pytest.raises(ValueError, match="scratch_episodes 11: the env has 10 tuning seeds"):
+        check(config(tmp_path, scratch_episodes=11))
     with pytest.raises(ValueError, match="scratch_trials must be <= 30"):
         check(config(tmp_path, scratch_trials=31))
     with pytest.raises(FileNotFoundError, match="run the tune stage first"):
         tuned_gains(str(tmp_path / "nothing"))
+
+
+def test_learner_studies_score_on_seeds_the_baseline_was_not_tuned_on():
+    peg, visual, joint = ENVS["peg_hard"], ENVS["visual_hard"], ENVS["joint_hard"]
+    assert learner_seeds(peg, None, range(10)) == tuple(range(10, 30))  # 20 (SUCCESS_LEARNER_EPISODES) after the study's
+    assert learner_seeds(visual, 5, [0, 1, 2]) == (3, 4, 5, 6, 7)
+    assert learner_seeds(peg, 45, range(10)) == tuple(range(45))  # too few left: the first ones
+    assert learner_seeds(joint, None, range(10)) == tuple(range(10))  # a tracking env's ten tuning seeds, all the baseline's
+    assert learner_seeds(joint, 3, [0]) == (1, 2, 3)
+    assert set(learner_seeds(peg, None, ())) <= set(peg.tuning_seeds)
 
 
 def test_scratch_search_reaches_the_config_entry(tmp_path):
@@ -133,7 +145,7 @@ def test_a_tiny_leaderboard_end_to_end_and_resumed(tmp_path, capsys):
     scratch = yaml.safe_load(open(os.path.join(out, "scratch", "s0", "config.yaml")))
     assert scratch["controller"] is None and scratch["seed"] == 0
     trial = json.load(open(os.path.join(out, "scratch_tune", "best.json")))
-    assert trial["trials"] == 1 and trial["seeds"] == [0]
+    assert trial["trials"] == 1 and trial["seeds"] == [1]  # not the baseline study's seed 0 (tune_episodes=1)
     # The residual's study: its first trial is the packaged configuration (the values inside its space), and the
     # residual's runs train with the configuration it chose, on the tuned gains.
     study = json.load(open(os.path.join(out, "residual_tune", "best.json")))
@@ -209,6 +221,8 @@ def test_a_reduced_leaderboard_on_the_peg_tier(tmp_path):
     assert rows["tuned"]["mean"] == pytest.approx(25.0 * k) and rows["tuned"]["low"] == pytest.approx(100 * low)
     assert rows["tuned"]["high"] == pytest.approx(100 * high)
     assert any(v.startswith("Headroom (the tuned baseline succeeds 20–70 %)") for v in result["verdicts"])
+    for variant in ("residual", "scratch"):  # scored on tuning seeds 2, 3: not the baseline study's 0, 1
+        assert json.load(open(os.path.join(cfg.out, f"{variant}_tune", "best.json")))["seeds"] == [2, 3]
 
 
 def test_median_interval_is_the_order_statistics_and_survives_a_diverged_episode():

@@ -469,7 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--tune-episodes", type=int, help="tuning seeds per baseline trial (default: 10)")
     lb.add_argument("--scratch-trials", type=int, default=8, help="each learner study's runs, the residual's and scratch's (default: 8)")
     lb.add_argument("--scratch-timesteps", type=int, help="env steps per scratch tuning run (default: half of --timesteps)")
-    lb.add_argument("--scratch-episodes", type=int, default=10, help="tuning seeds a scratch trial is scored on (default: 10)")
+    lb.add_argument("--scratch-episodes", type=int, help="tuning seeds a learner study's trial is scored on (default: 20 on an env "
+                                                          "judged by success, 10 on a tracking env; those the baseline's study did not use)")
     lb.add_argument("--config", help="a YAML file merged over agents/configs/<algo>.yaml for both learners")
     lb.add_argument("--env-kwargs", help="env kwargs (JSON) for every stage, over the tier's (e.g. short episodes for a quick look)")
     lb.add_argument("--n-envs", type=int, default=1, help="envs per learner run (default: 1)")
