@@ -2,7 +2,7 @@
 a range of seeds, zero residual; prints successes with the 95 % Wilson interval and the outcomes, and writes the
 episodes to --out (JSON).
 
-    python scripts/peg_benchmark.py --strategy chamfer --clearance 0.1 --exact --seeds 100-149
+    python scripts/peg_benchmark.py --strategy twist --clearance 0.1 --exact --seeds 100-149
     python scripts/peg_benchmark.py --tier hard --seeds 0-49 --controllers impedance hybrid
 
 --tier takes robot_envs.tasks.tiers.PEG_TIERS' kwargs (its clearance, noise and strategy unless given here);
@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--controllers", nargs="+", default=["impedance"])
     parser.add_argument("--tier", default=None, help="a key of robot_envs.tasks.tiers.PEG_TIERS")
-    parser.add_argument("--strategy", default=None, help="legacy or chamfer (default: the tier's, else the env's)")
+    parser.add_argument("--strategy", default=None, help="legacy or twist (robot_envs.tasks.insertion; default: the tier's, else the env's)")
     parser.add_argument("--clearance", type=float, default=None, help="total clearance (mm)")
     parser.add_argument("--exact", action="store_true", help="the hole's pose known (σ 0)")
     parser.add_argument("--set", default="{}", help="more env kwargs, JSON")

@@ -12,10 +12,10 @@ is told, measurement = what its sensors report):
 | cause | kwarg (hard) | lands in | source |
 |---|---|---|---|
 | tight clearance: 0.1 mm total on a 20 mm peg | `clearance=1e-4` | plant | ISO 286-2: an H9/d9 running fit at 18–30 mm leaves 65–169 µm |
-| worse hole estimate: σ 2 mm, 2° | `hole_position_noise=2e-3`, `hole_yaw_noise=2°` | estimate | issue 19's figure for a fixture-less cell; Wilson & Pham (arXiv:2003.03047) insert at 0.1 mm clearance from up to 2 cm of initial error |
-| unknown grasp: offset σ 0.5 mm, yaw σ 0.5°, tilt σ 0.25° | `grasp_noise`, `grasp_yaw_noise`, `grasp_tilt_noise` | plant (the controller's model keeps the nominal grasp) | a part picked without in-hand localisation: grasp pose uncertainty in translation and orientation, as in the key-insertion trials of arXiv:2410.02595 |
+| worse hole estimate: σ 2 mm, 2° | `hole_position_noise=2e-3` (m), `hole_yaw_noise=np.radians(2)` (rad) | estimate | issue 19's figure for a fixture-less cell; Wilson & Pham (arXiv:2003.03047) insert at 0.1 mm clearance from up to 2 cm of initial error |
+| unknown grasp: offset σ 0.5 mm, yaw σ 0.5°, tilt σ 0.25° | `grasp_noise=5e-4` (m), `grasp_yaw_noise=np.radians(0.5)`, `grasp_tilt_noise=np.radians(0.25)` (rad) | plant (the controller's model keeps the nominal grasp) | a part picked without in-hand localisation: grasp pose uncertainty in translation and orientation, as in the key-insertion trials of arXiv:2410.02595 |
 | unknown friction: μ ~ U(0.2, 0.6) per episode | `friction_range=(0.2, 0.6)` | plant | the 0.2–0.6 that handbooks list for dry metal pairs (robot_envs.sim.hole.FRICTION takes 0.3 from it) |
-| unknown hole tilt: σ 0.25° about each horizontal axis | `hole_tilt_noise` | plant (the estimate stays level) | ISO 2768-2 class K: a perpendicularity tolerance of 0.4 mm over 100 mm (0.23°) for a block's seat |
+| unknown hole tilt: σ 0.25° about each horizontal axis | `hole_tilt_noise=np.radians(0.25)` (rad) | plant (the estimate stays level) | ISO 2768-2 class K: a perpendicularity tolerance of 0.4 mm over 100 mm (0.23°) for a block's seat |
 | F/T bias drift after the tare: σ 0.1 N/s per force axis (× 0.01 m per moment axis) | `ft_bias_drift=0.1` | measurement | temperature drift of strain-gauge F/T sensors (Andrade Chavez et al., arXiv:1812.00650); the rate is our assumption, not a datasheet figure |
 | cycle-time limit: 6 s | `episode_seconds=6.0` | the episode's end | a cell's takt: the default strategy inserts in 3.4–3.9 s (docs/peg_in_hole.md) |
 

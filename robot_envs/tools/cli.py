@@ -468,9 +468,11 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--tune-budget", type=int, help="env steps of the baseline's study (default: --timesteps)")
     lb.add_argument("--tune-episodes", type=int, help="tuning seeds per baseline trial (default: 10)")
     lb.add_argument("--scratch-trials", type=int, default=8, help="each learner study's runs, the residual's and scratch's (default: 8)")
-    lb.add_argument("--scratch-timesteps", type=int, help="env steps per scratch tuning run (default: half of --timesteps)")
-    lb.add_argument("--scratch-episodes", type=int, help="tuning seeds a learner study's trial is scored on (default: 20 on an env "
-                                                          "judged by success, 10 on a tracking env; those the baseline's study did not use)")
+    lb.add_argument("--scratch-timesteps", type=int, help="env steps per trial of each learner study, the residual's and scratch's "
+                                                           "(default: half of --timesteps)")
+    lb.add_argument("--scratch-episodes", type=int, help="tuning seeds a learner study's trial is scored on (default: on a peg or "
+                                                          "visual tier the 20 after the baseline study's, 10–29; on a tracking env its 10, "
+                                                          "the baseline study's own)")
     lb.add_argument("--config", help="a YAML file merged over agents/configs/<algo>.yaml for both learners")
     lb.add_argument("--env-kwargs", help="env kwargs (JSON) for every stage, over the tier's (e.g. short episodes for a quick look)")
     lb.add_argument("--n-envs", type=int, default=1, help="envs per learner run (default: 1)")
@@ -478,8 +480,8 @@ def build_parser() -> argparse.ArgumentParser:
     lb.add_argument("--workers", type=int, default=1, help="learner runs at a time (default: 1)")
     _backend_options(lb, "the learner runs")
     lb.add_argument("--out", help="output directory (default: runs/leaderboard/<env>_<controller>_<algo>)")
-    lb.add_argument("--docs", action="store_true", help="write docs/results/leaderboard/<env>.json, docs/leaderboard_<env>.png "
-                    "and docs/benchmark.md's generated section")
+    lb.add_argument("--docs", action="store_true", help="write docs/results/leaderboard/<name>.json, docs/leaderboard_<name>.png "
+                    "(<name>: the basename of --out) and docs/benchmark.md's generated section")
     lb.set_defaults(func=_leaderboard)
 
     be = sub.add_parser("bench", help="env steps/s and the ratio to bare physics (and to panda-gym where installed)")
