@@ -73,9 +73,14 @@ RESIDUAL_ENV = {
     "joint": {"env_kwargs.action_weight": ("log", (1e-5, 1e-1)), "env_kwargs.residual_scale": ("log", (0.01, 0.3))},
     "cartesian": {"env_kwargs.action_weight": ("log", (1e-5, 1e-1)), "env_kwargs.residual_scale": ("log", (0.01, 0.3))},
     "peg": {"env_kwargs.success_bonus": ("float", (10.0, 300.0)), "env_kwargs.force_weight": ("log", (0.1, 10.0)),
-            "env_kwargs.residual_scale": ("log", (0.05, 1.0))},
+            "env_kwargs.residual_scale": ("log", (0.05, 1.0)),
+            # variable impedance: three more actions scale the stiffness (as in VICES, Martín-Martín et al., IROS 2019)
+            "env_kwargs.action_gains": ("choice", (False, True))},
     "visual": {"env_kwargs.step_cost": ("float", (0.0, 2.0)), "env_kwargs.progress_weight": ("float", (0.0, 2.0)),
-               "env_kwargs.residual_scale": ("float", (0.1, 1.0))},
+               "env_kwargs.residual_scale": ("float", (0.1, 1.0)),
+               # "relative" scales the baseline's own twist (a gain per component); "absolute" adds a twist of its own,
+               # which can carry the moving target's feed-forward that v_c = −λ L̂⁺ e lacks
+               "env_kwargs.residual_mode": ("choice", ("relative", "absolute"))},
 }
 #: Tuning seeds per trial of a tracking env's baseline study (all ten the tracking envs have): with 5, JointTracking-hard's
 #: study chose rates (adaptive with friction terms, γ 75, γ_f 217) that held on its 5 seeds and diverged on 19 of 100
