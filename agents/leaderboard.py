@@ -67,7 +67,11 @@ SCRATCH_ENV = {
     "peg": {"env_kwargs.success_bonus": ("float", (10.0, 300.0)), "env_kwargs.force_weight": ("log", (0.1, 10.0))},
     "visual": {"env_kwargs.step_cost": ("float", (0.0, 2.0)), "env_kwargs.progress_weight": ("float", (0.0, 2.0))},
 }
-#: The residual's search beyond SCRATCH_COMMON: the env's reward weights and the residual's range, per base env (a range
+#: The residual's search beyond SCRATCH_COMMON, every env: the critic's warm-up (gradient steps with the actor held at
+#: the baseline: Johannink et al., "Residual reinforcement learning for robot control", ICRA 2019) — JointTracking-hard's
+#: packaged residual (no warm-up) drifted from 1.6 to 43 mrad in its first 10k steps, on a critic not yet learnt.
+RESIDUAL_COMMON = {"residual.actor_warmup_steps": ("choice", (0, 1000, 2500, 5000))}
+#: The residual's search beyond those: the env's reward weights and the residual's range, per base env (a range
 #: that holds the packaged value: the study's first trial).
 RESIDUAL_ENV = {
     "joint": {"env_kwargs.action_weight": ("log", (1e-5, 1e-1)), "env_kwargs.residual_scale": ("log", (0.01, 0.3))},
@@ -90,6 +94,8 @@ TRACKING_TUNE_EPISODES = 10
 #: Tuning seeds a learner study scores each trial on, for an env judged by success (a tracking env: all its ten): one
 #: trial's rate on 10 episodes has a standard error of ~15 points, too coarse to choose among 8 trials.
 SUCCESS_LEARNER_EPISODES = 20
+#: A learner study's trials before TPE models the objective: the packaged configuration and three random draws.
+LEARNER_STARTUP_TRIALS = 4
 #: Training seeds of each learner study's trials: 10, 11, … (never those of the leaderboard's runs, 0 … seeds − 1).
 SCRATCH_TUNE_SEED0 = 10
 MAX_SCRATCH_TRIALS = 30  # training seed 39 is the last whose env seeds stay below the validation seeds (agents.envs)
@@ -313,7 +319,7 @@ def scratch_space(key: str) -> dict:
 
 def residual_space(key: str) -> dict:
     """The residual's search space for an env (its base key's reward weights and residual range)."""
-    return {**SCRATCH_COMMON, **RESIDUAL_ENV[env_spec(key).base_key]}
+    return {**SCRATCH_COMMON, **RESIDUAL_COMMON, **RESIDUAL_ENV[env_spec(key).base_key]}
 
 
 def _learner_env(config, out: str, variant: str, controller: str) -> tuple[dict, str]:
@@ -407,7 +413,9 @@ def _learner_tune(config, spec, controller, out, variant, echo) -> None:
     os.makedirs(where, exist_ok=True)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(study_name=f"{spec.key}_{variant}", storage=f"sqlite:///{os.path.abspath(os.path.join(where, 'study.db'))}",
-                                load_if_exists=True, direction="maximize", sampler=optuna.samplers.TPESampler(seed=0))
+                                load_if_exists=True, direction="maximize",
+                                # TPE's default 10 random start-up trials would be the whole of an 8-trial study
+                                sampler=optuna.samplers.TPESampler(seed=0, n_startup_trials=LEARNER_STARTUP_TRIALS))
     space = residual_space(spec.key) if variant == "residual" else scratch_space(spec.key)
     State = optuna.trial.TrialState
     for stale in [t for t in study.trials if t.state == State.RUNNING]:

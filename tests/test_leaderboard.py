@@ -107,6 +107,8 @@ def test_each_learner_study_starts_from_the_packaged_configuration(tmp_path):
     default = inspect.signature(PegInHoleEnv).parameters["success_bonus"].default
     assert "success_bonus" not in packaged["env_kwargs"] and got["env_kwargs.success_bonus"] == pytest.approx(default, rel=1e-12)
     assert got["env_kwargs.action_gains"] is False  # the env's default: the packaged entry does not set it
+    assert got["residual.actor_warmup_steps"] == packaged["residual"]["actor_warmup_steps"] == 2500
+    assert override({"residual.actor_warmup_steps": 1000}) == {"residual": {"actor_warmup_steps": 1000}}
     visual = packaged_params(cfg, ENVS["visual_hard"], residual_space("visual_hard"))
     assert visual["env_kwargs.residual_mode"] == "relative" and "env_kwargs.residual_mode" not in scratch_space("visual_hard")
     # every residual space holds the residual's range; scratch's never the residual's (it has no controller)
