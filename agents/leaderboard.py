@@ -466,7 +466,8 @@ def learner_seeds(spec, count: int | None, chosen_on=()) -> tuple[int, ...]:
     a residual little to show; the first tuning seeds where too few remain (the tracking envs' ten are all the
     baseline's)."""
     count = count if count is not None else (SUCCESS_LEARNER_EPISODES if spec.success else len(spec.tuning_seeds))
-    rest = [s for s in spec.tuning_seeds if s not in set(chosen_on)]
+    chosen_on = set(chosen_on)
+    rest = [s for s in spec.tuning_seeds if s not in chosen_on]
     return tuple(rest[:count]) if len(rest) >= count else tuple(spec.tuning_seeds[:count])
 
 
