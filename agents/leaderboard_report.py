@@ -100,6 +100,8 @@ def _learner_row(spec, name: str, label: str, runs: list[dict], planned: int) ->
     row = {"policy": name, "label": label, "mean": mean, "low": mean - ci, "high": mean + ci, "runs": len(runs), "planned": planned,
            "unstable": int(sum(r["summary"]["unstable"] for r in runs)),
            "per_seed": values, "over": f"{len(runs)} training seeds" + (f" (of {planned})" if len(runs) < planned else "")}
+    minutes = [r["minutes"] for r in runs if r.get("minutes") is not None]
+    row["minutes"], row["minutes_max"] = (float(np.mean(minutes)), float(max(minutes))) if minutes else (math.nan, math.nan)
     second = spec.second_metric
     if second is not None:
         finite = [float(r["summary"].get(second.name, math.nan)) for r in runs]
@@ -109,7 +111,35 @@ def _learner_row(spec, name: str, label: str, runs: list[dict], planned: int) ->
 
 
 def _runs(out: str, variant: str) -> list[dict]:
-    return [r for r in (_read(p) for p in sorted(glob.glob(os.path.join(out, variant, "s*", "benchmark.json")))) if r is not None]
+    held = ((p, _read(p)) for p in sorted(glob.glob(os.path.join(out, variant, "s*", "benchmark.json"))))
+    return [{**r, "minutes": _run_minutes(os.path.dirname(p))} for p, r in held if r is not None]
+
+
+def _run_minutes(run_dir: str) -> float | None:
+    """A finished run's training time (min): its env steps at the rate its train.json measured (the last segment's, for
+    a run resumed after a stop), evaluation included; None without a train.json."""
+    status = _read(os.path.join(run_dir, "train.json"))
+    if not status or not status.get("steps_per_second"):
+        return None
+    return float(status["timesteps_done"]) / float(status["steps_per_second"]) / 60.0
+
+
+#: The issue's budget of a learner run: env steps and wall minutes on 2 cores.
+RUN_BUDGET = (100_000, 45.0)
+
+
+def _budget_verdicts(rows: dict, timesteps: int) -> list[str]:
+    lines = []
+    for policy, who in (("residual", "Residual"), ("residual_packaged", "Residual with the packaged config"), ("scratch", "Scratch")):
+        row = rows.get(policy)
+        if row is None or not math.isfinite(row.get("minutes", math.nan)):
+            continue
+        steps, minutes = RUN_BUDGET
+        met = timesteps <= steps and row["minutes_max"] <= minutes
+        lines.append(f"{who} runs' budget (≤ {steps} env steps, ≤ {minutes:.0f} min a run on 2 cores): {timesteps} env steps; "
+                     f"{row['minutes']:.0f} min a run on average, {row['minutes_max']:.0f} the longest, at each run's measured "
+                     f"rate on this machine with its 2 cores shared by the other tiers' runs — **{'met' if met else 'not met'}**.")
+    return lines
 
 
 def _verdicts(spec, rows: dict, baselines: dict, tune: dict | None) -> list[str]:
@@ -188,7 +218,7 @@ def report(out: str, docs: bool = False, echo=print) -> dict:
               "unit": spec.metric.unit, "success": spec.success, "rows": list(rows.values()), "tune": tune,
               **{f"{v}_tune": {k: x for k, x in (st or {}).items() if k != "trials_table"} or None for v, st in studies.items()},
               "nominal": {k: _baseline_row(spec, k, k, v) for k, v in baselines.items() if k.startswith("nominal")},
-              "verdicts": _verdicts(spec, rows, baselines, tune), "curves": _curves(out, spec)}
+              "verdicts": _verdicts(spec, rows, baselines, tune) + _budget_verdicts(rows, setup["timesteps"]), "curves": _curves(out, spec)}
     with open(os.path.join(out, "leaderboard.json"), "w") as f:
         json.dump(result, f, indent=1, default=float)
     figure = _figure(out, result, spec)

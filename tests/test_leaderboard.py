@@ -163,6 +163,11 @@ def test_a_tiny_leaderboard_end_to_end_and_resumed(tmp_path, capsys):
     bench = json.load(open(os.path.join(out, "residual", "s0", "benchmark.json")))
     assert rows["residual"]["mean"] == pytest.approx(np.median([e["rms_error"] for e in bench["episodes"]]), rel=1e-12)
     assert any("Headroom" in v for v in result["verdicts"]) and any("Residual against the tuned baseline" in v for v in result["verdicts"])
+    # a run's minutes: its steps at the rate its train.json measured; the budget verdict quotes the mean and the longest
+    status = json.load(open(os.path.join(out, "residual", "s0", "train.json")))
+    assert rows["residual"]["minutes"] == pytest.approx(status["timesteps_done"] / status["steps_per_second"] / 60, rel=1e-12)
+    budget = [v for v in result["verdicts"] if v.startswith("Residual runs' budget")]
+    assert len(budget) == 1 and "200 env steps" in budget[0] and budget[0].endswith("**met**.")
     # Started again: nothing is trained or tuned again, and the table is the same.
     stamp = os.path.getmtime(os.path.join(out, "residual", "s0", "model.zip"))
     capsys.readouterr()
