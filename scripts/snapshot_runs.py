@@ -1,7 +1,7 @@
 """Keep the resumable state of long runs on a git branch, so that a machine restart that keeps only the repository
 loses no finished stage: runs/'s small files (studies, configs, JSON, logs, models and replay buffers — of a
 run's checkpoints only the newest) as the one commit of the branch `runs-state` (replaced at each snapshot, no
-history kept), and back.
+history kept; the replaced snapshots' objects pruned once 15 min old), and back.
 
     python scripts/snapshot_runs.py save [--under runs/leaderboard]   # runs/ → branch runs-state
     python scripts/snapshot_runs.py restore                           # branch runs-state → runs/ (never overwrites)
@@ -64,6 +64,9 @@ def save(under: str) -> None:
         tree = _git("write-tree", env=env)
         commit = _git("commit-tree", tree, "-m", f"runs snapshot of {under}: {n} files", env=env)
         _git("update-ref", f"refs/heads/{BRANCH}", commit)
+    # The snapshots it replaced are unreachable: their loose objects go (those younger than the expiry are kept, so an
+    # object a commit is writing at the same moment is never taken).
+    _git("prune", "--expire=15.minutes.ago")
     print(f"snapshot: {n} files of {under} → branch {BRANCH} ({commit[:8]})")
 
 
