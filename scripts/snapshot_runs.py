@@ -6,6 +6,11 @@ history kept; the replaced snapshots' objects pruned once 15 min old), and back.
     python scripts/snapshot_runs.py save [--under runs/leaderboard]   # runs/ → branch runs-state
     python scripts/snapshot_runs.py restore                           # branch runs-state → runs/ (never overwrites)
 
+A machine restart on these machines rebuilds the repository from what its checkouts hold — the branch the main checkout
+is on and the HEAD of every worktree — and drops other branches: the snapshot is therefore also checked out in a
+worktree of its own, `../runs-state` beside the checkout (`--keeper`), whose HEAD keeps it; `restore` reads the branch
+or, when the branch is gone, that worktree's HEAD.
+
 A study's SQLite file is copied with SQLite's backup API (a consistent copy while the study writes to it). The working
 tree and the index of the checkout are not touched (a temporary index is used)."""
 
@@ -37,7 +42,28 @@ def _git(*args, env=None, cwd=None) -> str:
     return (done.stdout or "").strip()
 
 
-def save(under: str) -> None:
+def _keep(commit: str, keeper: str) -> None:
+    """Check the snapshot out in the worktree `keeper` (created on first use), so that its HEAD holds the snapshot."""
+    if os.path.isdir(keeper):
+        _git("checkout", "-q", "--detach", "-f", commit, cwd=keeper)
+        _git("clean", "-q", "-f", "-d", cwd=keeper)
+    else:
+        _git("worktree", "prune")
+        _git("worktree", "add", "-q", "--detach", keeper, commit)
+
+
+def _source(keeper: str) -> str:
+    """The snapshot to restore: the branch, else the keeper worktree's HEAD (a restart dropped the branch)."""
+    if subprocess.run(["git", "rev-parse", "-q", "--verify", f"refs/heads/{BRANCH}"], capture_output=True).returncode == 0:
+        return BRANCH
+    if os.path.isdir(keeper):
+        head = _git("rev-parse", "HEAD", cwd=keeper)
+        if _git("log", "-1", "--format=%s", head).startswith("runs snapshot"):
+            return head
+    sys.exit(f"snapshot: neither the branch {BRANCH} nor a snapshot checked out in {keeper}: nothing to restore")
+
+
+def save(under: str, keeper: str) -> None:
     if not os.path.isdir(under):
         sys.exit(f"snapshot: {under} is not a directory")
     with tempfile.TemporaryDirectory() as tmp:
@@ -64,15 +90,17 @@ def save(under: str) -> None:
         tree = _git("write-tree", env=env)
         commit = _git("commit-tree", tree, "-m", f"runs snapshot of {under}: {n} files", env=env)
         _git("update-ref", f"refs/heads/{BRANCH}", commit)
+    _keep(commit, keeper)
     # The snapshots it replaced are unreachable: their loose objects go (those younger than the expiry are kept, so an
     # object a commit is writing at the same moment is never taken).
     _git("prune", "--expire=15.minutes.ago")
     print(f"snapshot: {n} files of {under} → branch {BRANCH} ({commit[:8]})")
 
 
-def restore() -> None:
+def restore(keeper: str) -> None:
+    source = _source(keeper)
     with tempfile.TemporaryDirectory() as tmp:
-        subprocess.run(f"git archive {BRANCH} | tar -x -C {tmp}", shell=True, check=True)
+        subprocess.run(f"git archive {source} | tar -x -C {tmp}", shell=True, check=True)
         n = skipped = 0
         for root, _, files in os.walk(tmp):
             for name in files:
@@ -84,16 +112,20 @@ def restore() -> None:
                 os.makedirs(os.path.dirname(dst), exist_ok=True)
                 shutil.copy2(src, dst)
                 n += 1
-    print(f"snapshot: {n} files restored from branch {BRANCH} ({skipped} present, kept)")
+    print(f"snapshot: {n} files restored from {source[:12]} ({skipped} present, kept)")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("action", choices=("save", "restore"))
     parser.add_argument("--under", default="runs/leaderboard", help="the directory to keep (default runs/leaderboard)")
+    parser.add_argument("--keeper", default=None,
+                        help="the worktree that holds the snapshot across a restart (default ../runs-state beside the checkout)")
     args = parser.parse_args()
-    os.chdir(_git("rev-parse", "--show-toplevel"))
-    save(args.under) if args.action == "save" else restore()
+    top = _git("rev-parse", "--show-toplevel")
+    keeper = os.path.abspath(args.keeper or os.path.join(os.path.dirname(top), "runs-state"))
+    os.chdir(top)
+    save(args.under, keeper) if args.action == "save" else restore(keeper)
 
 
 if __name__ == "__main__":

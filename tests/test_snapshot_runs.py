@@ -40,7 +40,8 @@ def test_save_and_restore_round_trip(repo):
         (checkpoints / f"rl_model_replay_buffer_{steps}_steps.pkl").write_bytes(b"buffer %d" % steps)
     (run / "video.mp4").write_bytes(b"not kept")
     env = {**os.environ, "GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t", "GIT_COMMITTER_NAME": "t", "GIT_COMMITTER_EMAIL": "t@t"}
-    subprocess.run([sys.executable, SCRIPT, "save"], cwd=repo, check=True, env=env, capture_output=True)
+    keeper = str(repo.parent / (repo.name + "-keeper"))
+    subprocess.run([sys.executable, SCRIPT, "save", "--keeper", keeper], cwd=repo, check=True, env=env, capture_output=True)
     kept = set(_run("git", "ls-tree", "-r", "--name-only", "runs-state", cwd=repo).split())
     base = "runs/leaderboard/peg_hard/"
     assert kept == {base + "setup.json", base + "study.db", base + "residual/s0/checkpoints/rl_model_2000_steps.zip",
@@ -49,7 +50,11 @@ def test_save_and_restore_round_trip(repo):
     (run / "setup.json").write_text('{"env": "edited"}')  # present: kept as it is
     os.remove(run / "study.db")
     shutil.rmtree(run / "residual")
-    out = subprocess.run([sys.executable, SCRIPT, "restore"], cwd=repo, check=True, env=env, capture_output=True, text=True).stdout
+    # A restart keeps the worktrees' HEADs but drops the branch: the keeper's HEAD is restored from.
+    assert _run("git", "rev-parse", "HEAD", cwd=keeper) == _run("git", "rev-parse", "runs-state", cwd=repo)
+    _run("git", "branch", "-D", "runs-state", cwd=repo)
+    out = subprocess.run([sys.executable, SCRIPT, "restore", "--keeper", keeper], cwd=repo, check=True, env=env,
+                         capture_output=True, text=True).stdout
     assert "3 files restored" in out and "1 present, kept" in out
     assert (run / "setup.json").read_text() == '{"env": "edited"}'
     with sqlite3.connect(run / "study.db") as db:
