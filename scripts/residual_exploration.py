@@ -58,7 +58,10 @@ def main() -> None:
     parser.add_argument("--seeds", default="0-9", help="a range of tuning seeds, e.g. 0-9")
     args = parser.parse_args()
     report = os.path.join("docs", "results", "leaderboard", f"{args.env}.json")
-    gains = json.load(open(report))["tune"]["gains"] if os.path.exists(report) else {}
+    gains = {}
+    if os.path.exists(report):
+        with open(report) as f:
+            gains = json.load(f)["tune"]["gains"]
     seeds = _seeds(args.seeds)
     rows = [explore(args.env, args.controller, gains, 1.0, 0.0, seeds)]
     rows += [explore(args.env, args.controller, gains, float(s), args.std, seeds) for s in args.scales.split(",")]
