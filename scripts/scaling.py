@@ -123,13 +123,20 @@ def solver(rounds: int, iterations=(10, 25, 50, 100), episodes: int = 3) -> list
     return rows
 
 
-def _vec_rate(kind: str, n: int, steps: int) -> float:
-    """Total env steps/s of n JointTracking envs (computed_torque, zero residual) behind `kind`."""
+def _make_joint():
+    """One JointTracking env (computed_torque): a module-level function, so that a worker process imports robot_envs."""
     import gymnasium as gym
 
     import robot_envs  # noqa: F401
 
-    make = lambda: gym.make("robot_envs/JointTracking-v0", controller="computed_torque", disable_env_checker=True)  # noqa: E731
+    return gym.make("robot_envs/JointTracking-v0", controller="computed_torque", disable_env_checker=True)
+
+
+def _vec_rate(kind: str, n: int, steps: int) -> float:
+    """Total env steps/s of n JointTracking envs (computed_torque, zero residual) behind `kind`."""
+    import gymnasium as gym
+
+    make = _make_joint
     if kind == "single":
         env = make()
         env.reset(seed=0)
