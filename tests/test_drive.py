@@ -107,8 +107,8 @@ def test_ideal_current_is_clipped_to_the_limit_and_the_torque_speed_line():
 class DroppedArmature(DriveTrain):
     """A broken rigid coupling: the rotors' inertia term −n²J_m q̈ dropped (PyBullet gets τ_d)."""
 
-    def link_torque(self, tau_c, q, qd, disturbance=None):
-        super().link_torque(tau_c, q, qd, disturbance)
+    def link_torque(self, tau_c, q, qd, disturbance=None, external=None):
+        super().link_torque(tau_c, q, qd, disturbance, external)
         return self.ratio * self.tau_m - self.reflected_friction * qd
 
 

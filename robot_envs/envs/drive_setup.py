@@ -23,6 +23,18 @@ def armature_dynamics(plant_model, armature: np.ndarray):
     return qdd
 
 
+def unmodelled_torque(plant_model, dt: float):
+    """τ_u = B(q)q̈ + n(q, q̇) − τ of a physics step from (q, q̇) with q̈ = (q̇⁺ − q̇)/dt, τ the torque sent: what
+    PyBullet added inside the step (contacts, Coulomb friction, joint limits, the passive joints' reaction) — exact
+    for its semi-implicit Euler step on the plant model's links."""
+    rnea, model, data = pin.rnea, plant_model.pin_model, plant_model.pin_model.createData()
+
+    def tau_u(q, qd, qd_next, tau):
+        return rnea(model, data, q, qd, (qd_next - qd) / dt) - tau
+
+    return tau_u
+
+
 def make_drive(kind: str, drive_params, robot, plant_model, dt: float) -> DriveTrain | None:
     """None for "direct"; else the DriveTrain of `robot`'s joints (sized by their effort limits, then drive_params),
     attached to the robot (its apply_torque then goes through the drive). The elastic stability number is checked at

@@ -11,6 +11,7 @@ from gymnasium import spaces
 from robot_envs.core.control import INTERACTION_CONTROLLERS, InteractionReference, InteractionState, build_config, make_controller
 from robot_envs.core.urdf import FT_JOINT, PEG_LINK, PegSpec, RCCSpec
 from robot_envs.envs.base import ArmEnv, arm_arguments, check_numeric_arguments, registration_entry_point
+from robot_envs.envs.drive_setup import make_drive, unmodelled_torque
 from robot_envs.envs.peg_observation import BLOCK_SIDE, START_HEIGHT, PegObservation, _yaw_frame
 from robot_envs.envs.plant import PegTool, make_plant
 from robot_envs.sim import PEG_WORLD, Camera, HoleBlock
@@ -109,7 +110,8 @@ class PegInHoleEnv(PegObservation, ArmEnv):
     beyond [-1, 1] are clipped.
 
     ## Observation Space
-    `Box(-inf, inf, (30 + 2n,), float32)` (44 for 7 joints), estimated-hole-frame quantities unless stated:
+    `Box(-inf, inf, (30 + 2n,), float32)` (44 for 7 joints; 30 + 5n with a drive train, below), estimated-hole-frame
+    quantities unless stated:
 
     | block | size | meaning | unit |
     |---|---|---|---|
@@ -121,6 +123,19 @@ class PegInHoleEnv(PegObservation, ArmEnv):
     | depth | 1 | insertion depth estimate from kinematics: estimated mouth height − tip height | m |
     | phase | 6 | one-hot of the strategy's phase (approach, descend, search, insert, done, press); zeros without a controller | – |
     | q, q̇ | n, n | measured joint positions and velocities | rad, rad/s |
+
+    With a drive train on (`drive="rigid"` or `"elastic"`) three blocks of n follow, the motor-side sensors
+    (robot_envs.sim.drive; shape 30 + 5n):
+
+    | block | size | meaning | unit |
+    |---|---|---|---|
+    | q_m | n | motor positions (n q with "rigid") | rad |
+    | q̇_m | n | motor velocities | rad/s |
+    | i | n | motor currents (end of the physics step) | A |
+
+    and q, q̇ are the motor encoders seen from the joint, q_m/n and q̇_m/n (the links' q, q̇ with "rigid"): the
+    controller, the strategy's kinematics, the F/T driver's compensation and every tip block above are computed from
+    them; the reward and `info` use the links' true state.
 
     ## Rewards
     r = −‖p_tip − p_goal‖ / distance_scale − force_weight · (peak contact force of the step / force_limit)² −
@@ -207,6 +222,8 @@ class PegInHoleEnv(PegObservation, ArmEnv):
     | `action_weight` | `1e-3` | reward: weight of ‖a‖²/dim |
     | `unstable_penalty` | `100.0` | the reward of a step that ends unstable is −`unstable_penalty` |
     | `render_mode` | `None` | `None`, `"rgb_array"` (480×360 close-up of the peg and the block), `"human"` |
+    | `drive` | `"direct"` | `"direct"` (joint torque on the links), `"rigid"` or `"elastic"`: a DC motor, current loop and reduction per joint (docs/drive_train.md); the controller's torque becomes the motor's current reference τ/(n K); the interaction controllers run unchanged and do not know the rotors. "rigid" puts the last physics step's contact and friction torque into the rotors' acceleration, so that the rotors' inertia n²J_m takes no share of a static force (docs/drive_train.md) |
+    | `drive_params` | `None` | per-joint drive overrides, as JointTracking's (`robot_envs.sim.drive_params.OVERRIDE_KEYS`) |
 
     ## Version History
     v0: first version.
@@ -270,6 +287,8 @@ class PegInHoleEnv(PegObservation, ArmEnv):
         action_weight: float = 1e-3,
         unstable_penalty: float = 100.0,
         render_mode: str | None = None,
+        drive: str = "direct",
+        drive_params=None,
     ):
         check_numeric_arguments(PegInHoleEnv.__init__, locals())
         if task not in TASKS:
@@ -324,6 +343,8 @@ class PegInHoleEnv(PegObservation, ArmEnv):
         self.hole_spread, self.hole_position_noise, self.hole_yaw_noise = float(hole_spread), float(hole_position_noise), float(hole_yaw_noise)
         self.grasp_noise, self.grasp_yaw_noise = float(grasp_noise), float(grasp_yaw_noise)
         self._plant_args = (robot, payload_mass, model_mass_error)
+        self._drive_args = (drive, drive_params)
+        self._unmodelled = unmodelled_torque(self.plant_model, physics_dt)
         self.grasp_error = np.zeros(3)
         self.grasp_tilt_noise, self.hole_tilt_noise, self.ft_bias_drift = float(grasp_tilt_noise), float(hole_tilt_noise), float(ft_bias_drift)
         self.friction_range = friction_range
@@ -349,7 +370,8 @@ class PegInHoleEnv(PegObservation, ArmEnv):
         self.robot.enable_wrench_sensor(FT_JOINT)
         dim = (7 if self.action_gains else 4)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(dim,), dtype=np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(30 + 2 * n,), dtype=np.float32)
+        drive_block = 0 if self.drive_train is None else 3 * n  # drive train (issue 21): (q_m, q̇_m, i) appended
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(30 + 2 * n + drive_block,), dtype=np.float32)
         self._initial_state = self.world.save_state()
         self.hole_true = None
 
@@ -387,6 +409,7 @@ class PegInHoleEnv(PegObservation, ArmEnv):
         if not ok:
             raise RuntimeError(f"the start pose {start} is out of the {self.robot_spec.name}'s reach")
         self.robot.set_state(q0, np.zeros(self.n))
+        self._external = np.zeros(self.n)  # drive train (issue 21): at rest in free space PyBullet adds nothing
         self.sensor.reset()
         if self._ft is not None:
             force, moment = self.robot.wrench(FT_JOINT)
@@ -429,6 +452,9 @@ class PegInHoleEnv(PegObservation, ArmEnv):
         robot, payload_mass, model_mass_error = self._plant_args
         plant = make_plant(self.world, robot, payload_mass, model_mass_error, tool)
         self.robot, self.plant_model = plant.robot, plant.plant_model
+        # drive train (issue 21): the new arm's, its rigid coupling on the new plant's dynamics
+        self.drive_train = make_drive(*self._drive_args, self.robot, self.plant_model, self.physics_dt)
+        self._unmodelled = unmodelled_torque(self.plant_model, self.physics_dt)
         self.robot.set_coulomb_friction(self.coulomb)
         self.robot.enable_wrench_sensor(FT_JOINT)
         self.world.remove_state(self._initial_state)
@@ -470,7 +496,9 @@ class PegInHoleEnv(PegObservation, ArmEnv):
             g = GAIN_RANGE ** action[4:7]
             self._scale = np.r_[g[0], g[0], g[1], g[2], g[2], g[2]]
         q, qd = self.robot.state()
-        q_m, _ = self._measured(q, qd) if self.encoder_noise_std > 0 or self._encoders is not None else (q, qd)
+        # the planner's kinematics from the encoders: noisy or timed ones, or (drive train) the motor encoders q_m/n
+        measured = self.encoder_noise_std > 0 or self._encoders is not None or self.drive_train is not None
+        q_m, _ = self._measured(q, qd) if measured else (q, qd)
         tip, R_tip = self.model.forward_kinematics(q_m)
         depth_estimate = float(self.hole_estimate[0][2] - tip[2])
         p0, v, R, wrench_d, selection = self._plan(action, tip, depth_estimate, float(np.arctan2(R_tip[1, 0], R_tip[0, 0])))
@@ -482,6 +510,7 @@ class PegInHoleEnv(PegObservation, ArmEnv):
         yaw_step = not self.raw and (self._yaw_rate != 0.0 or self._yaw0 != 0.0)
         applied = [self._tau_prev]
         noisy = self.noisy
+        coupled = self.drive_train if self.drive_train is not None and self.drive_train.kind == "rigid" else None
         k0 = self._step_count * self.frame_skip
         peak, spike, penetration, exceeded = 0.0, 0.0, 0.0, False
         contact = np.zeros(3)
@@ -492,9 +521,16 @@ class PegInHoleEnv(PegObservation, ArmEnv):
             reference = InteractionReference(p0 + v * s, Rk, v6, zero6, wrench_d, selection, frame, scale)
             q_m, qd_m = self._measured(q, qd) if noisy else (q, qd)
             tau = ctrl(InteractionState(q_m, qd_m, (k0 + i) * dt, self._gamma), reference, None)
-            applied.append(robot.apply_torque(tau, self._disturbance(qd)) if noisy else robot.apply_torque(tau))
+            if coupled is not None:  # drive train (issue 21), rigid: the last step's unmodelled torque in the rotors' q̈
+                disturbance = self._disturbance(qd) if noisy else None
+                applied.append(robot.apply_torque(tau, disturbance, self._external))
+                sent = coupled.tau_l if disturbance is None else coupled.tau_l + disturbance
+            else:
+                applied.append(robot.apply_torque(tau, self._disturbance(qd)) if noisy else robot.apply_torque(tau))
             world.step()
             q1, qd1 = robot.state()
+            if coupled is not None:
+                self._external = self._unmodelled(q, qd, qd1, sent)
             force, moment = robot.wrench(FT_JOINT)
             if self._ft is not None:
                 timed = self._ft.read(np.r_[force, moment], world.steps)

@@ -43,7 +43,8 @@ class PegObservation:
             phase[PHASES.index(self._phase)] = 1.0
         gamma = self._gamma
         obs = np.concatenate([Ft @ (p - est_p), Ft @ e_R, Ft @ twist[:3], Ft @ twist[3:], est_p, [np.cos(est_yaw), np.sin(est_yaw)],
-                              Ft @ gamma[:3], Ft @ gamma[3:], [est_p[2] - p[2]], phase, qm, qdm]).astype(np.float32)
+                              Ft @ gamma[:3], Ft @ gamma[3:], [est_p[2] - p[2]], phase, qm, qdm,
+                              *(() if self.drive_train is None else self.drive_train.measurements(q, qd))]).astype(np.float32)
         self._last_obs = obs
         # The truth, from the plant: the tip's place in the true hole.
         pt, _ = self.plant_model.forward_kinematics(q)

@@ -23,8 +23,11 @@ Coupling schemes (stepped once per physics step dt, before PyBullet's step, from
   algorithm of the plant's model with armature n²J_m (Pinocchio, `armature_dynamics`, built by the env) for the
   acceleration q̈ the arm with its rotors would have under τ_d = n τ_m − n²D_m q̇ (+ the plant-side disturbance),
   and applies τ_l = τ_d − n²J_m q̈: PyBullet's arm, armature-free, then accelerates by exactly that q̈. Exact at
-  the step's start (no stability limit of its own); the motor state is q_m = n q_l. PyBullet's Coulomb friction
-  (a velocity motor solved inside the step) is not in that q̈: it decelerates the link without the rotors' inertia.
+  the step's start (no stability limit of its own); the motor state is q_m = n q_l. What PyBullet adds inside its
+  step (Coulomb friction, contacts, joint limits) is not in that q̈ unless the caller passes an estimate as
+  `external` (PegInHole: the last step's, `robot_envs.envs.drive_setup.unmodelled_torque`); without it such a
+  force acts on the link without the rotors' inertia, and a static one loses the share n²J_m/(B + n²J_m) of the
+  torque that holds it.
 - elastic: the motor side is integrated here, semi-implicitly: q̇_m⁺ = (q̇_m + dt (τ_m − τ_lm)/J_m)/(1 + dt D_m/J_m),
   q_m⁺ = q_m + dt q̇_m⁺, with τ_lm from the start-of-step state of both sides; PyBullet gets τ_l = n τ_lm and takes
   its own semi-implicit Euler step. For the transmission's relative coordinate x = q_m − n q_l this is symplectic
@@ -194,9 +197,14 @@ class DriveTrain:
         return self.K * self._out("i_mean")
 
     @property
+    def tau_l(self) -> np.ndarray:
+        """τ_l over the last step (N·m, joint side): the torque the links were sent (the disturbance not included)."""
+        return self._tau_l if self.kind == "rigid" else self._out("tau_l")
+
+    @property
     def tau_lm(self) -> np.ndarray:
         """τ_lm over the last step (N·m, motor side): τ_l/n."""
-        return (self._tau_l if self.kind == "rigid" else self._out("tau_l")) / self.ratio
+        return self.tau_l / self.ratio
 
     def _motor_state(self, name: str) -> np.ndarray:
         if self.kind == "rigid":
@@ -284,10 +292,13 @@ class DriveTrain:
         self._y = y
         return self.K * i_mean
 
-    def link_torque(self, tau_c: np.ndarray, q: np.ndarray, qd: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
+    def link_torque(self, tau_c: np.ndarray, q: np.ndarray, qd: np.ndarray, disturbance: np.ndarray | None = None,
+                    external: np.ndarray | None = None) -> np.ndarray:
         """The joint torque τ_l (N·m) PyBullet must apply over the next step for the joint-side command τ_c, at the link
         state (q, q̇) the step starts from; `disturbance` is the plant-side torque added to τ_l (friction, noise), which
-        the rigid coupling's q̈ must include. With `command_limit` given, τ_c must be within it."""
+        the rigid coupling's q̈ must include; `external` the torque PyBullet adds on its own (contacts, Coulomb
+        friction: an estimate, the last step's), which enters the rigid coupling's q̈ only. With `command_limit`
+        given, τ_c must be within it."""
         x, command = self._x, self._tau_c
         if self._clip:
             np.minimum(tau_c, self._tau_max, out=command)
@@ -305,6 +316,7 @@ class DriveTrain:
         if self._q_at is not None:
             return y[self._tau_at]
         tau_d = y[self._tau_at]
-        qdd = self._armature_dynamics(q, qd, tau_d if disturbance is None else tau_d + disturbance)
+        load = tau_d if disturbance is None else tau_d + disturbance
+        qdd = self._armature_dynamics(q, qd, load if external is None else load + external)
         self._tau_l = tau_l = tau_d - self.armature * qdd
         return tau_l

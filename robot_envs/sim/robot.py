@@ -151,12 +151,13 @@ class Robot:
         return -self._k * q - self._d * qd
 
     # -- actuation ---------------------------------------------------------------------------------
-    def apply_torque(self, tau: np.ndarray, disturbance: np.ndarray | None = None) -> np.ndarray:
+    def apply_torque(self, tau: np.ndarray, disturbance: np.ndarray | None = None, external: np.ndarray | None = None) -> np.ndarray:
         """Clip the motor torque τ to ±effort limits and send it (plus an unclipped plant-side disturbance
-        such as friction or torque noise) for the next step; return the clipped motor torque."""
+        such as friction or torque noise) for the next step; return the clipped motor torque. `external`: with a
+        drive train, the estimate of what PyBullet adds in its step (DriveTrain.link_torque); never sent."""
         applied = np.minimum(np.maximum(tau, self._lo), self._hi)
         # drive train (issue 21): the links get the transmission's torque for the command, not the command itself
-        link = applied if self.drive is None else self.drive.link_torque(applied, *self._step_state(), disturbance)
+        link = applied if self.drive is None else self.drive.link_torque(applied, *self._step_state(), disturbance, external)
         sent = (link if disturbance is None else link + disturbance).tolist()  # a list crosses faster
         if self.passive_indices:
             sent += self.passive_torque().tolist()

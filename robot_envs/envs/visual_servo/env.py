@@ -11,6 +11,7 @@ from gymnasium import spaces
 
 from robot_envs.core.control import VISUAL_CONTROLLERS, VisualModel, VisualReference, make_controller
 from robot_envs.envs.base import DIVERGENCE_SPEED_FACTOR, TaskEnv, check_action, check_numeric_arguments, controller_info, registration_entry_point
+from robot_envs.envs.drive_setup import make_drive
 from robot_envs.envs.plant import make_plant
 from robot_envs.model.kinematics import JointLimitGradient
 from robot_envs.envs.visual_servo.geometry import SceneGeometry, twist_exp
@@ -19,6 +20,7 @@ from robot_envs.envs.visual_servo.motion import INNER_OMEGA, Motion, saturate
 from robot_envs.envs.visual_servo.rendering import Rendering
 from robot_envs.envs.visual_servo.tracking import TargetTracking, target_velocity_range
 from robot_envs.sim import VisualFloor, VisualFrame, VisualTarget, World, WorldConfig
+from robot_envs.sim.drive_params import check_kind
 from robot_envs.sim.sensor_timing import TimedSensor, sensor_timings
 from robot_envs.sim.world import display_available
 from robot_envs.tasks.visual_task import (
@@ -71,7 +73,12 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
     `actuation="look_and_move"` (dynamic look-and-move): at every camera frame the twist integrated over the frame
     sets a camera-pose set-point, inverse kinematics turns it into a joint set-point, and the same joint loop moves
     there along a straight joint-space ramp within the frame. The free camera integrates the twist exactly (both
-    schemes are the same for it). The twist is scaled down, its direction kept, to `max_linear_speed` and
+    schemes are the same for it). On a drive train (`drive="rigid"` or `"elastic"`, arm mounts only: the free camera
+    is kinematic and refuses one) the inner loop is the arm's joint servo and knows its motors: τ = (B(q) +
+    n²J_m)(K_P(q_r − q) + K_D(q̇_r − q̇)) + n(q, q̇) + n²D_m q̇ with q, q̇ the motor encoders q_m/n, q̇_m/n, and τ the
+    motors' current reference τ/(n K) (docs/drive_train.md); the camera is on the links. Without the rotors in its
+    model the servo's gains would fall by B/(B + n²J_m) on the wrist (docs/drive_train.md#in-the-env).
+    The twist is scaled down, its direction kept, to `max_linear_speed` and
     `max_angular_speed`; `ibvs_joint` commands q̇ directly, scaled down alike so that the camera's twist J_c q̇ keeps
     those bounds and every joint its velocity limit.
 
@@ -125,7 +132,8 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
     opposite. NaN/inf raise; values beyond [-1, 1] are clipped.
 
     ## Observation Space
-    `Box(-inf, inf, (6n + 2m,), float32)` (n points, m arm joints: 38 for the Panda and 4 points; 24 for free):
+    `Box(-inf, inf, (6n + 2m,), float32)` (n points, m arm joints: 38 for the Panda and 4 points; 24 for free; 6n + 5m with a
+    drive train):
 
     | block | size | meaning | unit |
     |---|---|---|---|
@@ -135,6 +143,7 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
     | Ẑ | n | the depth estimate of each point | m |
     | q, q̇ | m, m | joint positions and velocities (none for free) | rad, rad/s |
     | s⁻ | 2n | with `obs_previous_features=True` only: s of the previous camera frame (at reset: s) | – |
+    | q_m, q̇_m, i | m, m, m | with a drive train only: motor positions (n q with "rigid"), velocities and currents (end of the physics step); q, q̇ above are then the motor encoders q_m/n, q̇_m/n | rad, rad/s, A |
 
     With `obs_image=True`: `Dict(image=Box(0, 255, (H, W, 3), uint8), state=<the Box above>)`.
 
@@ -214,6 +223,8 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
     | `unstable_penalty` | `100.0` | the reward of an unstable step is −`unstable_penalty` |
     | `sensor_timing` | `None` | the camera's timing (`robot_envs.sim.sensor_timing.SensorTiming`, ticks and samples in camera frames): `{"camera": {"delay": 1, "noise_std": 0.5}}` — the detected pixels (px) and visibility arrive `delay` frames late, sampled every `period` frames, with `noise_std` px of detection noise and a bias per episode; the depth estimate and the controller use the timed pixels, the reward and info the true ones |
     | `render_mode` | `None` | `None`, `"rgb_array"` (480×360: the scene with the camera's image inset ×1.5, the desired features as black crosses), `"human"` |
+    | `drive` | `"direct"` | `"direct"` (joint torque on the links), `"rigid"` or `"elastic"`: a DC motor, current loop and reduction per joint (docs/drive_train.md); the inner joint loop's torque becomes the motor's current reference τ/(n K), its model gains the rotors' n²J_m and n²D_m; arm mounts only |
+    | `drive_params` | `None` | per-joint drive overrides, as JointTracking's (`robot_envs.sim.drive_params.OVERRIDE_KEYS`) |
 
     ## Version History
     v0: first version.
@@ -271,8 +282,14 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
         success_frames: int = 1,
         obs_previous_features: bool = False,
         render_mode: str | None = None,
+        drive: str = "direct",
+        drive_params=None,
     ):
         check_numeric_arguments(VisualServoEnv.__init__, dict(locals()))
+        check_kind(drive)
+        if mount == "free" and drive != "direct":
+            raise ValueError(f"drive={drive!r} needs an arm: the free camera is kinematic, it has no joints, motors or "
+                             "torques; use mount 'eye_in_hand' or 'eye_to_hand', or drive='direct'")
         for name, value, choices in (("mount", mount, MOUNTS), ("features", features, FEATURES),
                                      ("actuation", actuation, ACTUATIONS), ("difficulty", difficulty, tuple(DIFFICULTIES)),
                                      ("depth", depth, DEPTHS), ("goal", goal, GOALS), ("residual_mode", residual_mode, RESIDUAL_MODES)):
@@ -314,6 +331,7 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
         self.colours = TARGET_COLOURS[: self.n_points]
         self.disc_radius = DISC_RADIUS * self.target_size
         self.mount, self.features, self.actuation, self.difficulty, self.depth_mode = mount, features, actuation, difficulty, depth
+        self._drive_args = (drive, drive_params)
         self.goal = goal
         self.sensor_timing = sensor_timings(sensor_timing, self.sensors)
         timing = self.sensor_timing.get("camera")
@@ -357,7 +375,8 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
         n, m = self.n_points, self.dof
         self._twist_scale = np.array([self.v_max] * 3 + [self.w_max] * 3)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
-        state_space = spaces.Box(-np.inf, np.inf, shape=(6 * n + 2 * m + 2 * n * self.obs_previous,), dtype=np.float32)
+        drive_block = 0 if self.drive_train is None else 3 * m  # drive train (issue 21): (q_m, q̇_m, i) appended
+        state_space = spaces.Box(-np.inf, np.inf, shape=(6 * n + 2 * m + 2 * n * self.obs_previous + drive_block,), dtype=np.float32)
         if self.obs_image:
             image = spaces.Box(0, 255, shape=(self.intrinsics.height, self.intrinsics.width, 3), dtype=np.uint8)
             self.observation_space = spaces.Dict({"image": image, "state": state_space})
@@ -375,7 +394,9 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
             self.world = World(WorldConfig(dt=self.physics_dt), render_mode=render_mode)
         if arm:
             plant = make_plant(self.world, robot)
-            self.robot, self.model = plant.robot, plant.model
+            self.robot, self.model, self.plant_model = plant.robot, plant.model, plant.plant_model
+            #: drive train (issue 21): None for "direct"; else attached to self.robot (robot_envs.envs.drive_setup)
+            self.drive_train = make_drive(*self._drive_args, plant.robot, plant.plant_model, self.physics_dt)
             self.dof = self.robot.dof
             self._vmax_joint = np.where(np.isfinite(self.robot.limits.velocity), self.robot.limits.velocity, np.inf)
             self._vel_bound = DIVERGENCE_SPEED_FACTOR * self.robot.limits.velocity
@@ -384,7 +405,7 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
             self._limit_gradient = JointLimitGradient(self.model.lower, self.model.upper)
             self._q_desired_seed = self.model.home.copy()
         else:
-            self.dof = 0
+            self.dof, self.drive_train = 0, None
         if self.features == "image" or self.obs_image:
             self._make_scene()
         self._view = None
@@ -553,6 +574,8 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
         if self.obs_previous:
             parts.append(s if self._previous_features is None else self._previous_features)
             self._previous_features = s
+        if self.drive_train is not None:  # drive train (issue 21): the motor-side block
+            parts += self.drive_train.measurements(*self.robot.state())
         state = np.concatenate(parts).astype(np.float32)
         if self.obs_image:
             return {"image": self._image.copy(), "state": state}

@@ -50,10 +50,12 @@ class Measurement:
     def _measure(self) -> None:
         """The frame's measurement: true projections, what is seen (exact visibility or the detector), the depth
         estimate, and the controller's VisualState."""
-        q = qd = np.zeros(0)
+        q = qd = q_true = np.zeros(0)
         if self.robot is not None:
-            q, qd = self.robot.state()
-            T_wc, T_wt = self._world_poses(q)
+            q, qd = q_true, _ = self.robot.state()
+            if self.drive_train is not None:  # drive train (issue 21): the joints' sensors are the motor encoders
+                q, qd = self.drive_train.encoders(q, qd)
+            T_wc, T_wt = self._world_poses(q_true)
             self._T_tc = inverse_pose(T_wt) @ T_wc
         else:
             T_wc, T_wt = self._world_poses(None, self._T_tc)
@@ -65,7 +67,7 @@ class Measurement:
         if self.robot is not None and seen.any():
             points_w = self.points @ T_wt[:3, :3].T + T_wt[:3, 3]
             seen &= ray_visibility(self.world, T_wc[:3, 3], points_w)
-        self._image = None if self.scene is None else self._camera_image(T_wc, T_wt, q)
+        self._image = None if self.scene is None else self._camera_image(T_wc, T_wt, q_true)
         if self.features == "exact":
             pixels = np.where(seen[:, None], self._true_pixels, np.nan)
             visible = seen

@@ -11,7 +11,8 @@ from robot_envs.envs.visual_servo.geometry import twist_exp
 from robot_envs.envs.visual_servo.measurement import rms_pixel_error
 
 #: The inner joint loop: τ = B(q)(K_P(q_r − q) + K_D(q̇_r − q̇)) + n(q, q̇), K_P = ω², K_D = 2ω (rad/s), with q_r held
-#: within TRACKING_GAP rad of q (anti-windup where the arm cannot follow).
+#: within TRACKING_GAP rad of q (anti-windup where the arm cannot follow). On a drive train the servo's model has the
+#: rotors: τ = (B(q) + n²J_m)(K_P(q_r − q) + K_D(q̇_r − q̇)) + n(q, q̇) + n²D_m q̇, q the motor encoders q_m/n.
 INNER_OMEGA = 20.0
 TRACKING_GAP = 0.05
 #: Damping of the camera Jacobian's pseudo-inverse J_c⁺ = J_cᵀ(J_c J_cᵀ + δ²I)⁻¹ (negligible away from singularities).
@@ -55,8 +56,12 @@ class Motion:
         """One camera frame of the arm under the command: the joint reference from the twist (servo: J_c⁺ at every
         physics step; look-and-move: IK of the frame's pose set-point) or the joint velocity, tracked by the inner
         computed-torque loop. Returns whether the arm diverged."""
-        model, robot, dt = self.model, self.robot, self.physics_dt
+        model, robot, dt, drive = self.model, self.robot, self.physics_dt, self.drive_train
         state, apply, physics_step = robot.state, robot.apply_torque, self.world.step
+        if drive is not None:  # drive train (issue 21): the servo measures the motor encoders and knows its rotors
+            def state():
+                return drive.encoders(*robot.state())
+            armature, friction = drive.armature, drive.reflected_friction
         lower, upper = model.lower, model.upper
         limit_gradient = self._limit_gradient
         minimum, maximum, inv, gap = np.minimum, np.maximum, np.linalg.inv, TRACKING_GAP
@@ -82,9 +87,12 @@ class Motion:
                 qd_r = qd_r / max(1.0, float(np.max(np.abs(qd_r) / self._vmax_joint)))
             # np.clip's value, by the two ufuncs it calls (without its Python-level wrapper, twice per physics step).
             q_r = minimum(maximum(minimum(maximum(q_r + qd_r * dt, q - gap), q + gap), lower), upper)
-            tau = model.inverse_dynamics(q, qd, self._kp * (q_r - q) + self._kd * (qd_r - qd))
+            qdd_r = self._kp * (q_r - q) + self._kd * (qd_r - qd)
+            tau = model.inverse_dynamics(q, qd, qdd_r)
+            if drive is not None:
+                tau = tau + armature * qdd_r + friction * qd
             apply(tau)
             physics_step()
             qd_prev = qd_r
         self._q_r, self._qd_r = q_r, qd_prev
-        return diverged(*state(), self._vel_bound)
+        return diverged(*robot.state(), self._vel_bound)
