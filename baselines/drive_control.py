@@ -70,9 +70,11 @@ COMPENSATIONS = ("model", "d_hat")
 class DriveFeedforwardGains(DriveGains):
     """DriveGains plus compensation: "model" (default) — the drive's inverse model on the desired trajectory (d̂, the
     rotors' and the average link inertia, the motor friction; elastic: the transmission's twist); "d_hat" — d̂ alone,
-    the notes' 5.1.1 as written."""
+    the notes' 5.1.1 as written. precompute: the open-loop part computed once per episode on the whole desired
+    trajectory the env hands over (`DriveFeedforward.plan_episode`) instead of at every call (default False)."""
 
     compensation: str = "model"
+    precompute: bool = False
 
     def __post_init__(self):
         if self.compensation not in COMPENSATIONS:
@@ -90,7 +92,15 @@ class DriveFeedforward(DriveCascade):
       inverse dynamics. For an elastic one the link moves only once the transmission is twisted by τ_J: θ̄ = q̄ + φ̄,
       K φ̄ + D φ̄̇ = τ_J (K = n²k_el, D = n²d_el, joint side), φ̄ ≈ τ_J/K − (D/K²) τ̇_J — the elastic-joint
       feedforward of Spong (1987) and De Luca (2000), the motor reference from the link reference plus τ/K. τ̇_J and
-      τ̈_J by second-order backward differences of τ_J over the controller's calls (one per dt; zero for the first)."""
+      τ̈_J by second-order backward differences of τ_J over the controller's calls (one per dt; zero for the first).
+
+    The open-loop part — τ_J, hence d̂ or the model's torque and the (twisted, sensed-speed) reference the cascade
+    follows — depends on the desired trajectory only. With `precompute=True` it is computed once per episode, on the
+    whole trajectory: JointTracking hands it to `plan_episode(reference)` after `reset()` (samples k at t = k dt, dt
+    this controller's period), and a call at time t takes sample k = round(t/dt) of the plan — the RNEA and the
+    differences are not evaluated per call, and the `reference` argument is not read (it is the plan's sample k). The
+    torque equals the per-call law's to rounding (the open-loop terms are summed before the feedback is added), the
+    elastic rates too when the calls are the plan's samples in order, as in the env."""
 
     Gains = DriveFeedforwardGains
 
@@ -105,6 +115,26 @@ class DriveFeedforward(DriveCascade):
     def reset(self):
         super().reset()
         self._history = []  # τ_J at the last calls, newest last (elastic "model")
+        self._plan = None  # precompute: (cascade reference q, q̇, open-loop torque) per sample of the episode
+
+    def plan_episode(self, reference: JointReference) -> None:
+        """The episode's desired trajectory, arrays (N, n) sampled at t_k = k dt (the env calls this after reset());
+        with `precompute` the open-loop part is computed here for every sample, else nothing is done."""
+        if not self.gains.precompute:
+            return
+        q, qd, qdd = (np.asarray(a, float) for a in reference)
+        tau_j = np.array([self._rnea(self._model, self._data, *sample) for sample in zip(q, qd, qdd)])
+        if self.gains.compensation == "d_hat":
+            self._plan = (q, qd, tau_j - self.b * qdd)
+            return
+        if self._elastic:
+            rate, accel = np.zeros_like(tau_j), np.zeros_like(tau_j)
+            # the per-call backward differences, from the fourth sample on
+            f0, f1, f2, f3 = tau_j[3:], tau_j[2:-1], tau_j[1:-2], tau_j[:-3]
+            rate[3:], accel[3:] = (3 * f0 - 4 * f1 + f2) / (2 * self.dt), (2 * f0 - 5 * f1 + 4 * f2 - f3) / self.dt**2
+            K, D = self._stiffness, self._damping
+            q, qd, qdd = q + tau_j / K - D / K**2 * rate, qd + rate / K - D / K**2 * accel, qdd + accel / K
+        self._plan = (q, qd - 0.5 * self.dt * qdd, self._armature * qdd + self._friction * qd + tau_j)
 
     def _rates(self, tau_j):
         """(τ̇_J, τ̈_J) by second-order backward differences (zeros until four values are known)."""
@@ -119,6 +149,13 @@ class DriveFeedforward(DriveCascade):
         return (3 * f0 - 4 * f1 + f2) / (2 * dt), (2 * f0 - 5 * f1 + 4 * f2 - f3) / dt**2
 
     def torque(self, state, ref):
+        if self.gains.precompute:
+            if self._plan is None:
+                raise ValueError("DriveFeedforward(precompute=True) needs the episode's desired trajectory before its first call: "
+                                 "plan_episode(reference) after reset() (JointTracking-v0 does it), or precompute=False")
+            q, qd, open_loop = self._plan
+            k = round(state.t / self.dt)
+            return super().torque(state, JointReference(q[k], qd[k], None)) + open_loop[k]
         tau_j = self._rnea(self._model, self._data, ref.q, ref.qd, ref.qdd)
         if self.gains.compensation == "d_hat":
             return super().torque(state, ref) + tau_j - self.b * ref.qdd

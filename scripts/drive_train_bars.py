@@ -4,9 +4,10 @@
              tracking error of JointTracking (Panda, pi_cascade and feedforward, seeds 100–102)
   elastic    speed-loop step responses on an elastic drive, ω_cv = 0.7 ω_z and 2 ω_z (one PyBullet link)
   feedforward JointTracking with each drive: feedforward vs pi_cascade RMS (seeds 100–102)
+  precompute what DriveFeedforward's precompute=True saves: env steps and resets timed in turns with it off and on
 (the drive layer's cost: `robot-envs bench --drive rigid,elastic`)
 
-python scripts/drive_train_bars.py [ratio|elastic|feedforward|all] [--docs]
+python scripts/drive_train_bars.py [ratio|elastic|feedforward|precompute|all] [--docs]
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import pathlib
 import shutil
 import sys
 import tempfile
+import time
 
 import numpy as np
 
@@ -204,9 +206,39 @@ def feedforward_bar(seeds=EVALUATION_SEEDS):
     return rows
 
 
+def precompute_cost(steps=250, repeats=10, control_dt=0.02):
+    """`feedforward` on each drive with precompute off and on, in turns (the same machine weather), best of `repeats`:
+    the reset (precompute: the plan, one RNEA per physics step of the episode) and `steps` zero-action env steps timed
+    apart, as `robot-envs bench` times the steps (reset excluded). An episode of `steps` env steps."""
+    envs = {(drive, pre): JointTrackingEnv(controller="feedforward", drive=drive, control_dt=control_dt,
+                                           episode_seconds=steps * control_dt, controller_kwargs={"precompute": pre})
+            for drive in ("rigid", "elastic") for pre in (False, True)}
+    best = {key: [np.inf, np.inf] for key in envs}
+    zero = np.zeros(7)
+    for _ in range(repeats):
+        for key, env in envs.items():
+            t0 = time.perf_counter()
+            env.reset(seed=0)
+            t1 = time.perf_counter()
+            for _ in range(steps):
+                env.step(zero)
+            t2 = time.perf_counter()
+            best[key] = [min(best[key][0], t1 - t0), min(best[key][1], t2 - t1)]
+    for env in envs.values():
+        env.close()
+    rows = {}
+    for drive in ("rigid", "elastic"):
+        (r_off, s_off), (r_on, s_on) = best[drive, False], best[drive, True]
+        rows[drive] = {"reset_s": [r_off, r_on], "steps_s": [s_off, s_on], "env_steps_per_s": [steps / s_off, steps / s_on]}
+        print(f"{drive:8s} steps: {steps / s_off:6.0f} → {steps / s_on:6.0f} env steps/s (time ratio on/off {s_on / s_off:.3f}); "
+              f"reset {1e3 * r_off:6.1f} → {1e3 * r_on:6.1f} ms; episode of {steps} steps + reset: ratio on/off "
+              f"{(r_on + s_on) / (r_off + s_off):.3f} (best of {repeats}, in turns)", flush=True)
+    return rows
+
+
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("what", nargs="?", default="all", choices=["ratio", "elastic", "feedforward", "all"])
+    parser.add_argument("what", nargs="?", default="all", choices=["ratio", "elastic", "feedforward", "precompute", "all"])
     parser.add_argument("--docs", action="store_true", help="copy the figures to docs/")
     a = parser.parse_args()
     OUT.mkdir(parents=True, exist_ok=True)
@@ -222,6 +254,8 @@ def main():
         results["elastic"] = {"omega_z": data["omega_z"], **{str(r): [list(map(float, p)) for p in v] for r, v in res.items()}}
     if a.what in ("feedforward", "all"):
         results["feedforward"] = feedforward_bar()
+    if a.what in ("precompute", "all"):
+        results["precompute"] = precompute_cost()
     (OUT / f"{a.what}.json").write_text(json.dumps(results, indent=1))
     if a.docs:
         for name in ("drive_ratio.png", "drive_elastic_steps.png"):

@@ -472,3 +472,81 @@ def test_cartesian_tracking_takes_a_drive(drive):
 def test_feedforward_compensation_names_the_choices():
     with pytest.raises(ValueError, match="unknown compensation 'full'; choose one of: model, d_hat"):
         JointTrackingEnv(controller="feedforward", drive="rigid", controller_kwargs={"compensation": "full"})
+
+
+# -- the feed-forward precomputed once per episode ----------------------------------------------------------
+def _sine_reference(q0, steps, dt=DT):
+    """q̄ = q₀ + A sin(ωt) per joint with its exact derivatives, sampled at t_k = k dt (arrays (steps, 7))."""
+    t = np.arange(steps)[:, None] * dt
+    a, w = np.array([0.3, 0.2, 0.3, 0.2, 0.4, 0.4, 0.5]), 2 * np.pi * np.array([0.5, 0.7, 0.6, 0.9, 1.1, 1.3, 1.5])
+    return JointReference(q0 + a * np.sin(w * t), a * w * np.cos(w * t), -a * w**2 * np.sin(w * t))
+
+
+class CountingRNEA:
+    def __init__(self, rnea):
+        self.rnea, self.calls = rnea, 0
+
+    def __call__(self, *args):
+        self.calls += 1
+        return self.rnea(*args)
+
+
+@pytest.mark.parametrize("kind", ["rigid", "elastic"])
+@pytest.mark.parametrize("compensation", ["model", "d_hat"])
+def test_precomputed_feedforward_is_the_per_call_law(kind, compensation):
+    """precompute=True: plan_episode runs the RNEA once per sample, the calls run none, and the torque equals the
+    per-call law's to 1e-12 of it at every call (states off the reference, the integral and the elastic rates live)."""
+    world, plant, train = _panda_drive(kind)
+    try:
+        m, steps = plant.model, 300
+        ref = _sine_reference(m.home, steps)
+        per_call = DriveFeedforward(m, DT, drive=train, compensation=compensation)
+        planned = DriveFeedforward(m, DT, drive=train, compensation=compensation, precompute=True)
+        per_call._rnea, planned._rnea = CountingRNEA(per_call._rnea), CountingRNEA(planned._rnea)
+        planned.plan_episode(ref)
+        assert planned._rnea.calls == steps
+        rng = np.random.default_rng(2)
+        worst = 0.0
+        for k in range(steps):
+            sample = JointReference(ref.q[k], ref.qd[k], ref.qdd[k])
+            state = JointState(ref.q[k] + 1e-3 * rng.standard_normal(7), ref.qd[k] + 1e-2 * rng.standard_normal(7), k * DT)
+            want, got = per_call(state, sample), planned(state, sample)
+            worst = max(worst, float(np.max(np.abs(got - want)) / np.max(np.abs(want))))
+        assert worst <= 1e-12
+        assert per_call._rnea.calls == steps and planned._rnea.calls == steps  # none in the planned controller's calls
+    finally:
+        world.close()
+
+
+@pytest.mark.parametrize("kind", ["rigid", "elastic"])
+def test_joint_tracking_hands_the_trajectory_to_a_precomputing_feedforward(kind):
+    """In the env: the plan covers the episode, no RNEA runs in the steps, and the rollout is the per-call one's."""
+    def rollout(precompute):
+        env = JointTrackingEnv(controller="feedforward", drive=kind, episode_seconds=1.0, controller_kwargs={"precompute": precompute})
+        try:
+            env.reset(seed=4)
+            env.controller._rnea = counter = CountingRNEA(env.controller._rnea)
+            for _ in range(10):
+                env.step(np.zeros(7))
+            q, qd = env.robot.state()
+            planned = env.controller._plan
+            return q, qd, counter.calls, planned, len(env._ref_q)
+        finally:
+            env.close()
+
+    q, qd, calls, plan, samples = rollout(False)
+    q_pre, qd_pre, calls_pre, plan_pre, _ = rollout(True)
+    assert plan is None and calls == 10 * 20
+    assert calls_pre == 0 and len(plan_pre[2]) == samples
+    assert np.allclose(q_pre, q, rtol=0, atol=1e-12) and np.allclose(qd_pre, qd, rtol=0, atol=1e-9)
+
+
+def test_precompute_without_a_plan_says_what_to_do():
+    world, plant, train = _panda_drive("rigid")
+    try:
+        ctrl = DriveFeedforward(plant.model, DT, drive=train, precompute=True)
+        zero = np.zeros(7)
+        with pytest.raises(ValueError, match=r"plan_episode\(reference\) after reset\(\).*or precompute=False"):
+            ctrl(JointState(plant.model.home, zero, 0.0), JointReference(plant.model.home, zero, zero))
+    finally:
+        world.close()

@@ -1,9 +1,11 @@
 """What an environment knows of a controller: a small protocol and a registry of entry-point strings.
 
 A controller is built as `Controller(model, dt, **gains)`, then `reset()` at each episode start and
-`controller(state, reference, residual) -> τ` at every physics step. Names resolve lazily
-("computed_torque" -> "baselines.joint:ComputedTorque"), the way Gymnasium resolves env entry points, so
-robot_envs never imports baselines at module level and a user can pass a controller object of their own.
+`controller(state, reference, residual) -> τ` at every physics step. JointTracking also hands a controller that has
+one `plan_episode(reference)` after `reset()`: the episode's whole desired trajectory, a JointReference of arrays
+(N, n) whose sample k is the reference of the call at t = k dt (what a law may precompute once per episode).
+Names resolve lazily ("computed_torque" -> "baselines.joint:ComputedTorque"), the way Gymnasium resolves env entry
+points, so robot_envs never imports baselines at module level and a user can pass a controller object of their own.
 """
 
 from __future__ import annotations

@@ -186,6 +186,9 @@ class JointTrackingEnv(ArmEnv):
                                           self.trajectory_config, velocity_limit=lim.velocity)
         grid = np.arange(self.episode_steps * self.frame_skip + 1) * self.physics_dt
         self._ref_q, self._ref_qd, self._ref_qdd = self.trajectory.sample(grid)
+        plan = getattr(self.controller, "plan_episode", None)
+        if plan is not None:  # a controller that precomputes along the desired trajectory gets all of it, once
+            plan(JointReference(self._ref_q, self._ref_qd, self._ref_qdd))
         self.world.restore_state(self._initial_state)
         initial_error = per_joint(options.get("initial_error", 0.0), self.n, "initial_error")
         q0 = self._ref_q[0] - initial_error
