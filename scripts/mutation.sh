@@ -50,7 +50,7 @@ case "$target" in
                names="robot_envs.envs.peg_in_hole.*_plan__* robot_envs.envs.peg_in_hole.*ǁstep__* robot_envs.envs.peg_in_hole.*_reward__*
                       robot_envs.envs.peg_in_hole.*_ended__* robot_envs.envs.peg_observation.*_observe__* robot_envs.envs.peg_observation.*_goal__*
                       robot_envs.envs.peg_observation.*_episode_info__* robot_envs.envs.peg_observation.*_yaw_frame__*" ;;
-  visual_env)  mutate="robot_envs/envs/visual_servo/env.py robot_envs/envs/visual_servo/motion.py robot_envs/envs/visual_servo/measurement.py robot_envs/envs/visual_servo/tracking.py"
+  visual_env)  mutate="robot_envs/envs/visual_servo/env.py robot_envs/envs/visual_servo/observation.py robot_envs/envs/visual_servo/motion.py robot_envs/envs/visual_servo/measurement.py robot_envs/envs/visual_servo/tracking.py"
                tests="tests/test_visual_env.py tests/test_visual_tiers.py tests/test_visual_step.py"
                names="robot_envs.envs.visual_servo.env.*ǁstep__* robot_envs.envs.visual_servo.env.*_reward__* robot_envs.envs.visual_servo.env.*_observe__*
                       robot_envs.envs.visual_servo.env.*_info__* robot_envs.envs.visual_servo.motion.* robot_envs.envs.visual_servo.measurement.*

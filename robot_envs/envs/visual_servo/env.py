@@ -6,17 +6,17 @@ motion and rendering are mixins of their own modules in this package."""
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from gymnasium import spaces
 
 from robot_envs.core.control import VISUAL_CONTROLLERS, VisualModel, VisualReference, make_controller
-from robot_envs.envs.base import DIVERGENCE_SPEED_FACTOR, TaskEnv, check_action, check_numeric_arguments, controller_info, registration_entry_point
+from robot_envs.envs.base import DIVERGENCE_SPEED_FACTOR, TaskEnv, check_action, check_numeric_arguments, registration_entry_point
 from robot_envs.envs.drive_setup import make_drive
 from robot_envs.envs.plant import make_plant
 from robot_envs.model.kinematics import JointLimitGradient
 from robot_envs.envs.visual_servo.geometry import SceneGeometry, twist_exp
-from robot_envs.envs.visual_servo.measurement import Measurement, rms_pixel_error
+from robot_envs.envs.visual_servo.measurement import Measurement
 from robot_envs.envs.visual_servo.motion import INNER_OMEGA, Motion, saturate
+from robot_envs.envs.visual_servo.observation import Observation
 from robot_envs.envs.visual_servo.rendering import Rendering
 from robot_envs.envs.visual_servo.tracking import TargetTracking, target_velocity_range
 from robot_envs.sim import VisualFloor, VisualFrame, VisualTarget, World, WorldConfig
@@ -52,7 +52,7 @@ START_MARGIN_RADII = 2.0
 START_TRIES = 500
 
 
-class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracking, TaskEnv):
+class VisualServoEnv(SceneGeometry, Measurement, Motion, Observation, Rendering, TargetTracking, TaskEnv):
     """
     ## Description
     A camera sees a planar target of `n_points` coloured discs; the task is to bring their image positions (the
@@ -563,41 +563,6 @@ class VisualServoEnv(SceneGeometry, Measurement, Motion, Rendering, TargetTracki
         if self.progress_weight and np.isfinite(rms_before):
             terms["progress"] = self.progress_weight * np.log(max(rms_before, 1.0) / max(rms, 1.0))
         return terms
-
-    # -- observation and info --------------------------------------------------------------------------
-    def _observe(self):
-        lam = self.believed_intrinsics.focal_length
-        s = np.nan_to_num(self._state.features / lam, nan=0.0).ravel()
-        parts = [s, self.reference.features.ravel() / lam, self._visible.astype(float), self._depth_estimate]
-        if self.robot is not None:
-            parts += [self._state.q, self._state.qd]
-        if self.obs_previous:
-            parts.append(s if self._previous_features is None else self._previous_features)
-            self._previous_features = s
-        if self.drive_train is not None:  # drive train (issue 21): the motor-side block
-            parts += self.drive_train.measurements(*self.robot.state())
-        state = np.concatenate(parts).astype(np.float32)
-        if self.obs_image:
-            return {"image": self._image.copy(), "state": state}
-        return state
-
-    def _info(self) -> dict:
-        visible = self._visible
-        n_visible = int(visible.sum())
-        rms = rms_pixel_error(self._true_pixels, self._desired_pixels, visible)
-        T_err = inverse_pose(self._desired) @ self._T_tc
-        pose_error = np.array([np.linalg.norm(T_err[:3, 3]), np.linalg.norm(pin.log3(T_err[:3, :3]))])
-        info = {"feature_error_px": rms, "n_visible": n_visible, "features_lost": self.n_points - n_visible,
-                "all_features_lost": n_visible == 0, "is_success": self._hold >= self.success_frames,
-                "camera_pose_error": pose_error, "min_depth": float(self._true_depth.min()),
-                "max_depth": float(self._true_depth.max()), "pixels": self._pixels.copy(),
-                "true_pixels": self._true_pixels.copy(), "desired_pixels": self._desired_pixels.copy(),
-                "camera_pose": pose_vector(self._T_tc), "camera_twist": self._twist.copy(),
-                "calibration": {key: np.array(value) for key, value in self._calibration.items()}, "start_draws": self._start_draws,
-                "target_velocity": self._target_velocity.copy(),
-                "time": self._step_count * self.control_dt, "unstable": self._unstable}
-        info.update(controller_info(self.controller))
-        return info
 
     # -- rendering, lifetime ---------------------------------------------------------------------------
     def _check_open(self) -> None:
