@@ -84,7 +84,6 @@ def joints(rounds: int) -> list[dict]:
 def solver(rounds: int, iterations=(10, 25, 50, 100), episodes: int = 3) -> list[dict]:
     """PegInHole (impedance), the env steps in contact (the peg touching the block), per numSolverIterations."""
     import gymnasium as gym
-    import pybullet as pb
 
     import robot_envs  # noqa: F401
 
@@ -96,7 +95,7 @@ def solver(rounds: int, iterations=(10, 25, 50, 100), episodes: int = 3) -> list
             spent, steps, inserted = 0.0, 0, 0
             for seed in range(100, 100 + episodes):
                 env.reset(seed=seed)
-                pb.setPhysicsEngineParameter(numSolverIterations=it, physicsClientId=env.unwrapped.world.client)
+                env.unwrapped.world.set_contact_parameters(solver_iterations=it)
                 while True:
                     t = time.perf_counter()
                     _, _, terminated, truncated, info = env.step(zero)

@@ -14,6 +14,7 @@ from robot_envs.core.robots import ROBOT_NAMES, robot_spec
 from robot_envs.envs.plant import PAYLOAD_LINK, make_plant
 from robot_envs.model import RobotModel
 from robot_envs.sim import Box, Robot, World
+from robot_envs.sim.world import WorldConfig
 
 N_SAMPLES = 5
 
@@ -389,3 +390,18 @@ def test_wrench_sensor_in_contact_is_the_load_plus_the_notes_gamma(panda):
     assert gamma_f[2] < -3.0, f"the hand does not press on the box: γ_f = {gamma_f}"
     np.testing.assert_allclose(force - load_f, gamma_f, rtol=0, atol=0.03)
     np.testing.assert_allclose(moment - load_mu, gamma_mu, rtol=0, atol=0.01)
+
+
+def test_set_contact_parameters_reaches_the_engine_and_names_the_valid_fields():
+    from robot_envs.sim.bullet import pb
+
+    world = World(WorldConfig())
+    try:
+        before = pb.getPhysicsEngineParameters(physicsClientId=world.client)["numSolverIterations"]
+        world.set_contact_parameters(solver_iterations=before + 7)
+        assert pb.getPhysicsEngineParameters(physicsClientId=world.client)["numSolverIterations"] == before + 7
+        assert world.config.solver_iterations == before + 7
+        with pytest.raises(ValueError, match="solver_iterations, contact_erp"):
+            world.set_contact_parameters(iterations=3)
+    finally:
+        world.close()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import os
 import sys
 from dataclasses import dataclass
@@ -133,6 +135,17 @@ class World:
     def step(self) -> None:
         self._step(physicsClientId=self.client)
         self.steps += 1
+
+    def set_contact_parameters(self, **fields) -> None:
+        """Change the contact settings of a running world (WorldConfig's solver_iterations, contact_erp, friction_erp,
+        contact_slop; e.g. scripts/scaling.py's solver sweep): self.config records them."""
+        unknown = sorted(set(fields) - {"solver_iterations", "contact_erp", "friction_erp", "contact_slop"})
+        if unknown:
+            raise ValueError(f"unknown contact parameter(s) {', '.join(unknown)}; choose from: solver_iterations, contact_erp, "
+                             "friction_erp, contact_slop")
+        change = dataclasses.replace(WorldConfig(dt=self.config.dt, gravity=self.config.gravity), **fields)
+        pb.setPhysicsEngineParameter(**change.engine_parameters(), physicsClientId=self.client)
+        self.config = dataclasses.replace(self.config, **fields)
 
     def save_state(self) -> int:
         return pb.saveState(physicsClientId=self.client)
