@@ -200,7 +200,8 @@ def _bench(args) -> int:
     if args.compliance != "rigid" and args.env != "peg":
         raise ValueError(f"--compliance applies to --env peg only, got --env {args.env}")
     # Each env's bench steps at its agent's rate (the row's control_dt: PegInHole 20 Hz, VisualServo its camera's
-    # 25 Hz, the tracking envs 50 Hz); the peer (panda-gym) runs beside the arms' benches.
+    # 25 Hz, the tracking envs 50 Hz); the peers run beside the arms' benches (panda-gym beside the tracking envs,
+    # robosuite's TwoArmPegInHole beside PegInHole).
     bench(BenchConfig(env_id=spec.id, robot=args.robot, controller=controller, steps=args.steps, repeats=args.repeats,
                       control_dt=spec.control_dt, peer=not args.no_peer and spec.model_kind == "robot", out_dir=args.out,
                       compliance=args.compliance, drives=list(args.drive or ())))
@@ -484,17 +485,18 @@ def build_parser() -> argparse.ArgumentParser:
                     "(<name>: the basename of --out) and docs/benchmark.md's generated section")
     lb.set_defaults(func=_leaderboard)
 
-    be = sub.add_parser("bench", help="env steps/s and the ratio to bare physics (and to panda-gym where installed)")
+    be = sub.add_parser("bench", help="env steps/s and the ratio to bare physics (and to panda-gym and robosuite where installed)")
     be.add_argument("--robot", default="panda", help="a robot name or a URDF path (default: panda)")
     be.add_argument("--env", choices=tuple(ENVS), default="joint",
                     help=f"{_env_list()} (default: joint); peg times free motion and contact apart, visual exact and image features "
-                         "on each mount with a profile's cost split; panda-gym runs beside the arm envs' benches where installed")
+                         "on each mount with a profile's cost split; where installed (extra bench), panda-gym runs beside joint and "
+                         "cartesian, robosuite's TwoArmPegInHole beside peg")
     be.add_argument("--controller", help=f"a controller name, or 'none' for the raw command (default: {_default_controllers()})")
     be.add_argument("--compliance", choices=("rigid", "rcc"), default="rigid", help="peg only: the peg rigid (default) or on an RCC")
     be.add_argument("--drive", type=_csv(str), help="joint only: drive trains (rigid,elastic) timed in turns beside the direct env")
     be.add_argument("--steps", type=int, default=250, help="env steps per timed run (default: 250)")
     be.add_argument("--repeats", type=int, default=10, help="timed runs; the best is reported (default: 10)")
-    be.add_argument("--no-peer", action="store_true", help="skip the panda-gym comparison")
+    be.add_argument("--no-peer", action="store_true", help="skip the peer comparisons (panda-gym, robosuite)")
     be.add_argument("--out", default="runs/bench", help="output directory (default: runs/bench)")
     be.set_defaults(func=_bench)
 

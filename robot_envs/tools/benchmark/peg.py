@@ -9,6 +9,9 @@ the F/T joint's reaction read (getJointState of the sensor joint) and the contac
 arm), then the torques and the step — the sensor frame's pose, the Jacobians and the law are the env's choice of
 how to use what it read, so they are not in the floor. Reported per class: µs per physics step of env, bare and
 floor, env steps/s, env / bare and env / floor; and what contact costs the physics: bare contact / bare free.
+Where robosuite is installed (and config.peer), its TwoArmPegInHole (robot_envs.tools.benchmark.robosuite_peer) runs
+the same number of env steps in the same turns, split by contact too; reported: its env steps/s and ours / robosuite
+in env steps/s and per simulated second, over all steps, free and in contact.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from dataclasses import asdict
 
 import numpy as np
 
+from robot_envs.tools.benchmark import robosuite_peer
 from robot_envs.tools.benchmark.config import BenchConfig, write_result
 from robot_envs.tools.progress import Progress
 
@@ -129,6 +133,54 @@ def _split_totals(episodes, bare_seconds, floor_seconds, split) -> dict:
     return totals
 
 
+def _time_peer(peer, steps: int, best: dict, counts: dict | None) -> dict:
+    """One turn of robosuite's TwoArmPegInHole: its best seconds per class (and all) updated in `best`; its step counts."""
+    these, seconds = dict.fromkeys(CLASSES, 0), dict.fromkeys(CLASSES, 0.0)
+    for touched, elapsed in robosuite_peer.run_peer(peer, steps):
+        kind = "contact" if touched else "free"
+        these[kind] += 1
+        seconds[kind] += elapsed
+    if counts is not None and these != counts:
+        raise RuntimeError(f"robosuite's runs differ between repeats ({counts} then {these}): not deterministic")
+    for kind in CLASSES:
+        best[kind] = min(best[kind], seconds[kind])
+    best["all"] = min(best["all"], sum(seconds.values()))
+    return these
+
+
+def _peer_result(result: dict, control_dt: float, info: dict, best: dict, counts: dict) -> dict:
+    """robosuite's env steps/s per class, and ours / robosuite in env steps/s and per simulated second (ours by touch)."""
+    steps = sum(counts.values())
+    rates = {"all": steps / best["all"]}
+    ours = {"all": result["env_steps_per_s"]}
+    for kind in CLASSES:
+        rates[kind] = counts[kind] / best[kind] if counts[kind] else None
+        ours[kind] = result["by_touch"][kind]["env_steps_per_s"]
+    ratio = {k: ours[k] / rates[k] if ours[k] and rates[k] else None for k in rates}
+    sim = control_dt / info["control_dt"]
+    return {**info, "env_steps": counts, "env_steps_per_s": rates, "ratio_ours_to_robosuite": ratio,
+            "ratio_ours_to_robosuite_per_simulated_second": {k: None if r is None else r * sim for k, r in ratio.items()}}
+
+
+def _echo_peer(peer: dict | None, asked: bool, echo) -> None:
+    if peer is None:
+        echo("  robosuite: skipped (--no-peer)" if not asked else
+             f"  robosuite: not installed ({robosuite_peer.INSTALL}) — peer comparison skipped")
+        return
+    rates, ratio, n = peer["env_steps_per_s"], peer["ratio_ours_to_robosuite"], peer["env_steps"]
+    echo(f"  robosuite {peer['robosuite']} {peer['env']} ({' + '.join(peer['robots'])}, {peer['controller']}, "
+         f"{1 / peer['control_dt']:.0f} Hz, {peer['physics_steps_per_env_step']} MuJoCo steps of {1e3 * peer['physics_dt']:.0f} ms "
+         f"per env step; the peg pushed onto the plate, episodes of {peer['episode_steps']} steps): {rates['all']:.1f} env steps/s; "
+         + ", ".join(f"{kind} {n[kind]} steps {rates[kind]:.1f} env steps/s" if n[kind] else f"{kind} none of the steps"
+                     for kind in CLASSES))
+    cells = ", ".join(f"{k} {ratio[k]:.2f}×" for k in ("all", *CLASSES) if ratio[k] is not None)
+    sim = peer["ratio_ours_to_robosuite_per_simulated_second"]["all"]
+    echo(f"  ours / robosuite, env steps/s (ours by touch): {cells}; per simulated second, all: {sim:.2f}×")
+    for k, what in (("all", "all steps"), ("contact", "in contact, both")):
+        if ratio[k] is not None:
+            echo(f"  bar: ours / robosuite env steps/s ≥ 1.5, {what}: {ratio[k]:.2f}× — {'met' if ratio[k] >= 1.5 else 'NOT met'}")
+
+
 def bench_peg(config: BenchConfig, echo=print) -> dict:
     """PegInHole-v0 with the impedance controller (or config.controller): free motion and contact, env and bare."""
     import gymnasium as gym
@@ -142,8 +194,10 @@ def bench_peg(config: BenchConfig, echo=print) -> dict:
     env = gym.make(PEG_ENV, robot=config.robot, controller=controller, control_dt=config.control_dt,
                    compliance=config.compliance, disable_env_checker=True)
     bare = _BarePegReplay(env, config.robot)
+    peer = robosuite_peer.make_peer() if config.peer else None
     best = {name: {kind: [np.inf, np.inf, np.inf] for kind in CLASSES} for name in SPLITS}  # env, bare, floor seconds
     counts, total = None, [np.inf, np.inf, np.inf]
+    peer_best, peer_counts = {kind: np.inf for kind in (*CLASSES, "all")}, None
     with Progress(config.repeats, "bench peg", unit="repeats") as progress:
         for _ in range(config.repeats):
             episodes = _run_peg(env, config.steps)
@@ -161,6 +215,8 @@ def bench_peg(config: BenchConfig, echo=print) -> dict:
                     for i in range(3):
                         b[i] = min(b[i], totals[name][kind][2 + i])
             total = [min(total[i], sum(t[2 + i] for t in totals["phase"].values())) for i in range(3)]
+            if peer is not None:
+                peer_counts = _time_peer(peer, config.steps, peer_best, peer_counts)
             line = ", ".join(f"{kind} {counts['touch'][kind][0] / best['touch'][kind][0]:.0f} steps/s "
                              f"(env / floor {best['touch'][kind][0] / best['touch'][kind][2]:.2f}×)"
                              for kind in CLASSES if counts["touch"][kind][0])
@@ -168,6 +224,10 @@ def bench_peg(config: BenchConfig, echo=print) -> dict:
     frame_skip = env.unwrapped.frame_skip
     env.close()
     bare.close()
+    peer_info = None
+    if peer is not None:
+        peer_info = robosuite_peer.peer_info(peer)
+        peer.close()
     physics_steps = sum(len(s[0]) for e in episodes for s in e["steps"])
     result = {"config": asdict(config), "physics_steps_per_env_step": frame_skip, "episodes": len(episodes),
               "env_steps_per_s": config.steps / total[0], "env_us_per_physics_step": 1e6 * total[0] / physics_steps,
@@ -196,6 +256,7 @@ def bench_peg(config: BenchConfig, echo=print) -> dict:
             key = f"{who}_us_per_physics_step"
             part[f"contact_cost_{who}"] = part["contact"][key] / part["free"][key] if both else None
         result[f"by_{name}"] = part
+    result["robosuite"] = None if peer_info is None else _peer_result(result, config.control_dt, peer_info, peer_best, peer_counts)
     echo(f"{PEG_ENV} robot={config.robot} controller={controller} compliance={config.compliance}, {frame_skip} physics steps "
          f"per env step, best of {config.repeats} × {config.steps} env steps ({len(episodes)} episodes from seeds 0–{len(episodes) - 1}, "
          f"zero residual)")
@@ -221,4 +282,5 @@ def bench_peg(config: BenchConfig, echo=print) -> dict:
          f"{result['bare_us_per_physics_step']:.1f} µs, floor {result['floor_us_per_physics_step']:.1f} µs; env / bare "
          f"{result['ratio_env_to_bare']:.2f}×, env / floor {result['ratio_env_to_floor']:.2f}×; the bare and floor replays' largest "
          f"end-of-episode joint difference to the env: {replay_error:.1e} rad")
+    _echo_peer(result["robosuite"], config.peer, echo)
     return write_result(config, result)
