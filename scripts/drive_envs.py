@@ -45,7 +45,9 @@ def _peg_episode(drive: str, seed: int, ablate: bool = False, **kwargs) -> dict:
     out = {"success": bool(info["is_success"]), "time": float(info["time"]), "max_force": float(info["max_force"])}
     if forces:
         fz = -np.array(forces)[-1000:, 2]  # the last 1 s of physics steps: the block's normal force on the peg
-        out.update(press_mean=float(fz.mean()), press_std=float(fz.std()))
+        spectrum = np.abs(np.fft.rfft(fz - fz.mean()))
+        out.update(press_mean=float(fz.mean()), press_std=float(fz.std()),
+                   press_hz=float(np.fft.rfftfreq(len(fz), env.physics_dt)[np.argmax(spectrum)]))
     return out
 
 
@@ -67,6 +69,8 @@ def peg() -> None:
     press = {c: _peg_episode(c[0], 0, c[1], task="press", episode_seconds=4) for c in cases}
     print("| `task=\"press\"` (10 N), seed 0: true normal force, mean ± std over the last 1 s of 4 s (N) | " + " | ".join(
         f"{press[c]['press_mean']:.3f} ± {press[c]['press_std']:.2f}" for c in cases) + " |")
+    print("| the press force's dominant frequency over that second (Hz) | " + " | ".join(
+        f"{press[c]['press_hz']:.0f}" for c in cases) + " |")
 
 
 def _visual_frames(drive: str, seed: int, ablate: bool = False) -> int | None:
