@@ -72,10 +72,10 @@ SCRATCH_ENV = {
 #: packaged residual (no warm-up) drifted from 1.6 to 43 mrad in its first 10k steps, on a critic not yet learnt.
 RESIDUAL_COMMON = {"residual.actor_warmup_steps": ("choice", (0, 1000, 2500, 5000))}
 #: The residual's search beyond those: the env's reward weights and the residual's range, per base env (a range
-#: that holds the packaged value: the study's first trial). The tracking envs' range reaches 1e-3 of the effort limit:
-#: on JointTracking-hard a random residual like SAC's at the start (tanh N(0, 1)) leaves the tuned adaptive law's
-#: 1.0 mrad (median, tuning seeds 0–9) at 1.04 mrad for residual_scale 0.001 and 0.003 but 1.5 mrad, 49 at worst, for
-#: 0.01, the old range's floor (docs/benchmark.md): there the exploration alone outweighs what is left to correct.
+#: that holds the packaged value: the study's first trial). The tracking envs' range reaches 1e-3 of the effort limit
+#: (it was 0.01–0.3): on JointTracking-hard SAC's training noise (σ ≈ 0.09 at its entropy target) alone takes the tuned
+#: adaptive law's 1.03 mrad (median, tuning seeds 0–9) to 154 mrad at residual_scale 0.2, 1.17 at 0.05, 1.04 at 0.01
+#: (scripts/residual_exploration.py, docs/benchmark.md): the range's mass belongs where exploration does not wreck it.
 RESIDUAL_ENV = {
     "joint": {"env_kwargs.action_weight": ("log", (1e-5, 1e-1)), "env_kwargs.residual_scale": ("log", (1e-3, 0.3))},
     "cartesian": {"env_kwargs.action_weight": ("log", (1e-5, 1e-1)), "env_kwargs.residual_scale": ("log", (1e-3, 0.3))},

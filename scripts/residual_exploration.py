@@ -1,5 +1,6 @@
 """What a residual's exploration alone does to a tracking baseline: episodes of the baseline with random residual
-actions like SAC's at the start of training (tanh of N(0, std²) per action, per env step), at several residual
+actions (tanh of N(0, σ²) per action, per env step: σ ≈ 0.09 is SAC's noise at its entropy target, 1 SB3's
+default start), at several residual
 scales, against the zero residual — the tracking error and, for `adaptive`, how far the parameter estimate moved.
 
     python scripts/residual_exploration.py                       # JointTracking-hard, the leaderboard's tuned adaptive
@@ -54,7 +55,7 @@ def main() -> None:
     parser.add_argument("--env", default="joint_hard")
     parser.add_argument("--controller", default="adaptive")
     parser.add_argument("--scales", default="0.001,0.003,0.01", help="residual_scale values, comma-separated")
-    parser.add_argument("--std", type=float, default=1.0, help="std of the Gaussian before tanh (SAC's initial: 1)")
+    parser.add_argument("--std", type=float, default=1.0, help="std σ of the Gaussian before tanh (default 1: SB3's initial log-std 0; SAC at its entropy target for 7 actions: ≈ 0.09)")
     parser.add_argument("--seeds", default="0-9", help="a range of tuning seeds, e.g. 0-9")
     args = parser.parse_args()
     report = os.path.join("docs", "results", "leaderboard", f"{args.env}.json")
