@@ -362,6 +362,12 @@ def command(setup: dict, name: str | None = None) -> str:
 
 
 #: Leaderboards kept in docs after their set-up changed: docs name → why (printed under its title).
+#: A section that is not a tier: why it is here.
+NOTES = {
+    "joint_payload": "Not a tier: the case of the residual agents' payload bar (docs/agents.md: the residual 4.3× below "
+                     "`computed_torque` at its default gains), re-quoted against the baseline tuned with the agent's budget.",
+}
+
 SUPERSEDED = {
     "joint_hard_nofriction": ("Superseded: run before `robot-envs tune` searched the adaptive law's friction switch and "
                               "adaptation rates (its tune stage searched ω_n and ζ only; the command above now runs the new "
@@ -378,7 +384,7 @@ def section() -> str:
     """docs/benchmark.md's generated section: one table and one figure per env with results in docs/results/leaderboard/."""
     from agents.leaderboard import BEST_BASELINES
 
-    intro = ("Per hard tier: the baseline at its default gains, the baseline tuned with one training run's budget "
+    intro = ("Per hard tier (and the one case of docs/agents.md's bars re-quoted here, `joint_payload`): the baseline at its default gains, the baseline tuned with one training run's budget "
              "(`robot-envs tune`), the residual on the tuned baseline and RL from scratch tuned with its own Optuna study; "
              "every policy on the same benchmark seeds (20000–20099, which nothing else runs: not tuning, not a training run's "
              "periodic evaluation). A tracking env's figure is the median RMS error over those seeds (an episode that diverges "
@@ -400,8 +406,8 @@ def section() -> str:
         title = spec.name + (f" with {', '.join(f'{k}={v}' for k, v in kwargs.items())}" if kwargs else "")
         named = f" (`{key}`)" if key != result["env"] else ""
         lines += [f"### {title}, baseline `{result['controller']}`{named}", "", f"`{command(result['setup'], key)}`", ""]
-        if key in SUPERSEDED:
-            lines += [textwrap.fill(SUPERSEDED[key], 118, break_on_hyphens=False, break_long_words=False), ""]
+        if key in SUPERSEDED or key in NOTES:
+            lines += [textwrap.fill(SUPERSEDED.get(key) or NOTES[key], 118, break_on_hyphens=False, break_long_words=False), ""]
         head = f"| policy | {metric} ({unit}) | 95 % interval ({unit}) | over | unstable episodes |"
         rule = "|---|---|---|---|---|"
         if second is not None:
