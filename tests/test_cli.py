@@ -324,3 +324,31 @@ def test_gains_command_prints_the_visual_controllers(capsys):
     for name in VISUAL_CONTROLLERS:
         assert f"- {name}: λ=10 1/s" in out
     assert "- ibvs_joint: λ=10 1/s; k0=10.0; interaction=current" in out
+
+
+def test_bench_takes_the_controllers_gains_from_a_gains_file_and_json(tmp_path):
+    """--gains (a tune study's gains.json, checked to be the controller's) and --controller-kwargs reach the env the
+    bench times; bad input is named."""
+    import argparse
+
+    from robot_envs.tools.benchmark import BenchConfig
+    from robot_envs.tools.benchmark.tracking import _make_env
+    from robot_envs.tools.cli import _bench_gains
+
+    path = tmp_path / "gains.json"
+    path.write_text(json.dumps({"env": "joint", "controller": "computed_torque", "gains": {"omega_n": 30.0, "zeta": 1.2}}))
+    args = argparse.Namespace(gains=str(path), controller_kwargs='{"zeta": 0.9}')
+    gains = _bench_gains(args, "computed_torque")
+    assert gains == {"omega_n": 30.0, "zeta": 0.9}
+    env = _make_env(BenchConfig(steps=5, controller="computed_torque", controller_kwargs=gains))
+    try:
+        spec = env.unwrapped.controller.spec
+        assert spec.omega_n == pytest.approx(30.0, rel=1e-12) and spec.zeta == pytest.approx(0.9, rel=1e-12)
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="not of 'pd_gravity'"):
+        _bench_gains(argparse.Namespace(gains=str(path), controller_kwargs=None), "pd_gravity")
+    with pytest.raises(ValueError, match="must be a JSON object"):
+        _bench_gains(argparse.Namespace(gains=None, controller_kwargs="[1, 2]"), "computed_torque")
+    with pytest.raises(ValueError, match="need a controller"):
+        _bench_gains(argparse.Namespace(gains=None, controller_kwargs='{"zeta": 1.0}'), None)

@@ -191,6 +191,26 @@ def _leaderboard(args) -> int:
     return 0
 
 
+def _bench_gains(args, controller) -> dict:
+    """The bench's controller_kwargs: a tune study's gains.json (--gains, checked to be this controller's), then
+    --controller-kwargs (JSON) over it."""
+    import json
+
+    gains = {}
+    if args.gains:
+        from robot_envs.tools.tune import load_gains
+
+        gains.update(load_gains(args.gains, controller))
+    if args.controller_kwargs:
+        extra = json.loads(args.controller_kwargs)
+        if not isinstance(extra, dict):
+            raise ValueError(f"--controller-kwargs must be a JSON object, got {args.controller_kwargs!r}")
+        gains.update(extra)
+    if gains and controller is None:
+        raise ValueError("--gains/--controller-kwargs need a controller; --controller none has no gains")
+    return gains
+
+
 def _bench(args) -> int:
     from robot_envs.tools.benchmark import BenchConfig, bench
 
@@ -204,7 +224,8 @@ def _bench(args) -> int:
     # robosuite's TwoArmPegInHole beside PegInHole).
     bench(BenchConfig(env_id=spec.id, robot=args.robot, controller=controller, steps=args.steps, repeats=args.repeats,
                       control_dt=spec.control_dt, peer=not args.no_peer and spec.model_kind == "robot", out_dir=args.out,
-                      compliance=args.compliance, drives=list(args.drive or ())))
+                      compliance=args.compliance, drives=list(args.drive or ()),
+                      controller_kwargs=_bench_gains(args, controller)))
     return 0
 
 
@@ -494,6 +515,9 @@ def build_parser() -> argparse.ArgumentParser:
     be.add_argument("--controller", help=f"a controller name, or 'none' for the raw command (default: {_default_controllers()})")
     be.add_argument("--compliance", choices=("rigid", "rcc"), default="rigid", help="peg only: the peg rigid (default) or on an RCC")
     be.add_argument("--drive", type=_csv(str), help="joint only: drive trains (rigid,elastic) timed in turns beside the direct env")
+    be.add_argument("--gains", help="a gains.json of `robot-envs tune` for the controller (e.g. a leaderboard's tune/gains.json)")
+    be.add_argument("--controller-kwargs", help='the controller\'s kwargs as JSON, over --gains (e.g. \'{"precompute": true}\' for '
+                    "feedforward on a drive)")
     be.add_argument("--steps", type=int, default=250, help="env steps per timed run (default: 250)")
     be.add_argument("--repeats", type=int, default=10, help="timed runs; the best is reported (default: 10)")
     be.add_argument("--no-peer", action="store_true", help="skip the peer comparisons (panda-gym, robosuite)")

@@ -22,6 +22,8 @@ class BenchConfig:
     #: JointTracking: drive trains ("rigid", "elastic") timed in turns beside the default (direct) env, as ratios
     #: (a list: bench.json holds the config as it is).
     drives: list[str] = field(default_factory=list)
+    #: The controller's gains (controller_kwargs of every env the bench makes; e.g. a tune study's gains.json's).
+    controller_kwargs: dict = field(default_factory=dict)
 
 
 def write_result(config: BenchConfig, result: dict) -> dict:
