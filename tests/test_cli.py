@@ -333,7 +333,7 @@ def test_bench_takes_the_controllers_gains_from_a_gains_file_and_json(tmp_path):
 
     from robot_envs.tools.benchmark import BenchConfig
     from robot_envs.tools.benchmark.tracking import _make_env
-    from robot_envs.tools.cli import _bench_gains
+    from robot_envs.tools.cli_args import _bench_gains
 
     path = tmp_path / "gains.json"
     path.write_text(json.dumps({"env": "joint", "controller": "computed_torque", "gains": {"omega_n": 30.0, "zeta": 1.2}}))

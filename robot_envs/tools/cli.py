@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from robot_envs.core.env_table import ENVS, default_rows
-from robot_envs.tools.cli_args import _csv, _seeds
+from robot_envs.tools.cli_args import _bench_gains, _csv, _seeds
 
 
 def _span(seeds) -> str:
@@ -189,26 +189,6 @@ def _leaderboard(args) -> int:
                                   backend=args.backend, ray_address=args.ray_address, out=args.out, stages=tuple(args.stages or STAGES),
                                   docs=args.docs))
     return 0
-
-
-def _bench_gains(args, controller) -> dict:
-    """The bench's controller_kwargs: a tune study's gains.json (--gains, checked to be this controller's), then
-    --controller-kwargs (JSON) over it."""
-    import json
-
-    gains = {}
-    if args.gains:
-        from robot_envs.tools.tune import load_gains
-
-        gains.update(load_gains(args.gains, controller))
-    if args.controller_kwargs:
-        extra = json.loads(args.controller_kwargs)
-        if not isinstance(extra, dict):
-            raise ValueError(f"--controller-kwargs must be a JSON object, got {args.controller_kwargs!r}")
-        gains.update(extra)
-    if gains and controller is None:
-        raise ValueError("--gains/--controller-kwargs need a controller; --controller none has no gains")
-    return gains
 
 
 def _bench(args) -> int:

@@ -31,3 +31,23 @@ def _seeds(text: str) -> tuple[int, ...]:
 
 
 _seeds.__name__ = "seed list"
+
+
+def _bench_gains(args, controller) -> dict:
+    """The bench's controller_kwargs: a tune study's gains.json (--gains, checked to be this controller's), then
+    --controller-kwargs (JSON) over it."""
+    import json
+
+    gains = {}
+    if args.gains:
+        from robot_envs.tools.tune import load_gains
+
+        gains.update(load_gains(args.gains, controller))
+    if args.controller_kwargs:
+        extra = json.loads(args.controller_kwargs)
+        if not isinstance(extra, dict):
+            raise ValueError(f"--controller-kwargs must be a JSON object, got {args.controller_kwargs!r}")
+        gains.update(extra)
+    if gains and controller is None:
+        raise ValueError("--gains/--controller-kwargs need a controller; --controller none has no gains")
+    return gains
