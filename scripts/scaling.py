@@ -153,19 +153,16 @@ def _vec_rate(kind: str, n: int, steps: int) -> float:
 
         venv = SubprocVecEnv([make] * n)
         venv.reset()
-        zero = np.zeros((n, *venv.action_space.shape), np.float32)
-        venv.step(zero)
-        t = time.perf_counter()
-        for _ in range(steps):
-            venv.step(zero)
+        action_shape = venv.action_space.shape
     else:
         venv = gym.vector.AsyncVectorEnv([make] * n)
         venv.reset(seed=0)
-        zero = np.zeros((n, *venv.single_action_space.shape), np.float32)
+        action_shape = venv.single_action_space.shape
+    zero = np.zeros((n, *action_shape), np.float32)
+    venv.step(zero)
+    t = time.perf_counter()
+    for _ in range(steps):
         venv.step(zero)
-        t = time.perf_counter()
-        for _ in range(steps):
-            venv.step(zero)
     rate = n * steps / (time.perf_counter() - t)
     venv.close()
     return rate
