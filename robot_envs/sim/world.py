@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -72,6 +70,11 @@ def fit_camera(points, aspect: float, margin: float = 1.05, camera: Camera = Cam
     return Camera(tuple(target), max(distance(target), 1e-3), camera.azimuth, camera.elevation, camera.fov)
 
 
+#: WorldConfig's contact fields → PyBullet's setPhysicsEngineParameter names.
+CONTACT_PARAMETERS = {"solver_iterations": "numSolverIterations", "contact_erp": "contactERP", "friction_erp": "frictionERP",
+                      "contact_slop": "contactSlop"}
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     """Physics settings. `dt` is the physics step (s); 1 kHz by default. The contact settings are PyBullet's
@@ -89,9 +92,7 @@ class WorldConfig:
 
     def engine_parameters(self) -> dict:
         """The set contact fields as setPhysicsEngineParameter's keyword arguments."""
-        names = {"solver_iterations": "numSolverIterations", "contact_erp": "contactERP", "friction_erp": "frictionERP",
-                 "contact_slop": "contactSlop"}
-        return {key: getattr(self, field) for field, key in names.items() if getattr(self, field) is not None}
+        return {key: getattr(self, field) for field, key in CONTACT_PARAMETERS.items() if getattr(self, field) is not None}
 
 
 #: Contact settings of the peg-in-hole env. PyBullet's default slop leaves a peg pressed, slid or jammed
@@ -139,13 +140,12 @@ class World:
     def set_contact_parameters(self, **fields) -> None:
         """Change the contact settings of a running world (WorldConfig's solver_iterations, contact_erp, friction_erp,
         contact_slop; e.g. scripts/scaling.py's solver sweep): self.config records them."""
-        unknown = sorted(set(fields) - {"solver_iterations", "contact_erp", "friction_erp", "contact_slop"})
+        unknown = sorted(set(fields) - set(CONTACT_PARAMETERS))
         if unknown:
-            raise ValueError(f"unknown contact parameter(s) {', '.join(unknown)}; choose from: solver_iterations, contact_erp, "
-                             "friction_erp, contact_slop")
-        change = dataclasses.replace(WorldConfig(dt=self.config.dt, gravity=self.config.gravity), **fields)
-        pb.setPhysicsEngineParameter(**change.engine_parameters(), physicsClientId=self.client)
-        self.config = dataclasses.replace(self.config, **fields)
+            raise ValueError(f"unknown contact parameter(s) {', '.join(unknown)}; choose from: {', '.join(CONTACT_PARAMETERS)}")
+        pb.setPhysicsEngineParameter(**{CONTACT_PARAMETERS[k]: v for k, v in fields.items() if v is not None},
+                                     physicsClientId=self.client)
+        self.config = replace(self.config, **fields)
 
     def save_state(self) -> int:
         return pb.saveState(physicsClientId=self.client)

@@ -25,6 +25,10 @@ class BenchConfig:
     #: The controller's gains (controller_kwargs of every env the bench makes; e.g. a tune study's gains.json's).
     controller_kwargs: dict = field(default_factory=dict)
 
+    def gains(self) -> dict:
+        """The gym.make keywords that hand the controller its kwargs (none when there are none)."""
+        return {"controller_kwargs": dict(self.controller_kwargs)} if self.controller_kwargs else {}
+
 
 def write_result(config: BenchConfig, result: dict) -> dict:
     """result as bench.json in config.out_dir; returns it."""

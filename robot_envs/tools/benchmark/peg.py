@@ -191,9 +191,8 @@ def bench_peg(config: BenchConfig, echo=print) -> dict:
     if controller is None:
         raise ValueError("the peg bench needs a controller (its insertion strategy makes the contacts); choose one of: impedance, "
                          "impedance_no_ft, admittance, hybrid, force_explicit, force_implicit, position")
-    gains = {"controller_kwargs": dict(config.controller_kwargs)} if config.controller_kwargs else {}
     env = gym.make(PEG_ENV, robot=config.robot, controller=controller, control_dt=config.control_dt,
-                   compliance=config.compliance, disable_env_checker=True, **gains)
+                   compliance=config.compliance, disable_env_checker=True, **config.gains())
     bare = _BarePegReplay(env, config.robot)
     peer = robosuite_peer.make_peer() if config.peer else None
     best = {name: {kind: [np.inf, np.inf, np.inf] for kind in CLASSES} for name in SPLITS}  # env, bare, floor seconds

@@ -40,9 +40,8 @@ def _make_env(config: BenchConfig, drive: str = "direct"):
     else:
         length = {"episode_seconds": seconds}
     drive_kw = {} if drive == "direct" else {"drive": drive}
-    gains = {"controller_kwargs": dict(config.controller_kwargs)} if config.controller_kwargs else {}
     return gym.make(config.env_id, robot=config.robot, controller=config.controller, control_dt=config.control_dt,
-                    disable_env_checker=True, **length, **drive_kw, **gains)
+                    disable_env_checker=True, **length, **drive_kw, **config.gains())
 
 
 def _time_env(env, steps: int):

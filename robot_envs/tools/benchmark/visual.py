@@ -37,9 +37,8 @@ def _make_visual_env(mount: str, features: str, config: BenchConfig):
 
     import robot_envs  # noqa: F401
 
-    gains = {"controller_kwargs": dict(config.controller_kwargs)} if config.controller_kwargs else {}
     return gym.make(VISUAL_ENV, mount=mount, features=features, controller=config.controller, robot=config.robot,
-                    camera_fps=1.0 / config.control_dt, disable_env_checker=True, **gains)
+                    camera_fps=1.0 / config.control_dt, disable_env_checker=True, **config.gains())
 
 
 class _TorqueLog:
