@@ -73,7 +73,7 @@ def test_the_search_is_over_natural_gains_around_the_default():
     ctrl = env.unwrapped.controller
     space = search_space(type(ctrl), ctrl)
     w = ctrl.spec.omega_n
-    assert space == {"omega_n": ("log", pytest.approx(w / 4), pytest.approx(4 * w)), "zeta": ("float", 0.5, 2.0)}
+    assert space == {"omega_n": ("log", pytest.approx(w / 4), pytest.approx(16 * w)), "zeta": ("float", 0.5, 2.0)}
     env.close()
     visual = gym.make("robot_envs/VisualServo-v0", controller="ibvs_mean", mount="free", features="exact", disable_env_checker=True)
     law = visual.unwrapped.controller

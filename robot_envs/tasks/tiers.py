@@ -72,6 +72,21 @@ TRACKING_HARD = {
     "sensor_timing": {"encoders": {"delay": 1, "noise_std": (1e-4,) * 7 + (5e-3,) * 7}},
 }
 
+#: CartesianTracking-v0's `elastic` tier: the `hard` tier's causes on elastic joints (`drive="elastic"`: a motor, a
+#: harmonic gear and its torsional stiffness per joint, robot_envs.sim.drive_params; the controller is fed the motor
+#: encoders q_m/n, the metric is the links' pose, so a gear's deflection is an error the laws of the notes cannot see).
+#:
+#: | cause | kwarg | lands in | source |
+#: |---|---|---|---|
+#: | the `hard` tier's payload, friction and encoders | `TRACKING_HARD` | plant, measurement | above |
+#: | elastic joints behind motor-side encoders | `drive="elastic"` | plant (the laws' model is rigid), measurement (q_m/n, not q) | harmonic gears' output stiffness K3 of the CSG-14/20/32 size classes (Harmonic Drive's catalogue, docs/drive_train.md); an industrial arm's position sensing on the motor shaft |
+#:
+#: Why it exists: on CartesianTracking-hard a PD with gravity compensation tuned up to its stability limit (ω_n ≈
+#: 150 rad/s, stable on the direct-drive plant with 1 ms of encoder delay) tracks as well as on the nominal env, so
+#: that tier leaves a tuned baseline no room (docs/benchmark.md). An elastic transmission is what bounds a real
+#: arm's bandwidth: measured (tuning seed 0, `osc_pd_gravity`, ζ 1) the error stays 1.8–2.3 mm from ω_n 70 to 220.
+TRACKING_ELASTIC = {**TRACKING_HARD, "drive": "elastic"}
+
 #: VisualServo-v0's `hard` tier (eye_in_hand, image features, the default `medium` start), cause by cause:
 #:
 #: | cause | kwarg (hard) | lands in | source |
@@ -103,17 +118,18 @@ VISUAL_HARD = {
 #: Every env's tiers beyond its default: env-table key → {tier name → env kwargs}.
 TIERS: dict[str, dict[str, dict]] = {
     "joint": {"hard": TRACKING_HARD},
-    "cartesian": {"hard": TRACKING_HARD},
+    "cartesian": {"hard": TRACKING_HARD, "elastic": TRACKING_ELASTIC},
     "peg": {name: kwargs for name, kwargs in PEG_TIERS.items() if name != "default"},
     "visual": {"hard": VISUAL_HARD},
 }
 #: The best baseline of each tier at its default gains (docs/benchmark.md's headroom tables, zero residual): the one
 #: `robot-envs leaderboard` tunes and puts the residual on. Env-table key of the tier → controller.
-BEST_BASELINES = {"joint_hard": "adaptive", "cartesian_hard": "osc_pd_gravity", "peg_hard": "impedance", "visual_hard": "ibvs_mean"}
+BEST_BASELINES = {"joint_hard": "adaptive", "cartesian_hard": "osc_pd_gravity", "cartesian_elastic": "osc_pd_gravity", "peg_hard": "impedance", "visual_hard": "ibvs_mean"}
 #: One line per tier for the CLI's help.
 DESCRIPTIONS = {
     ("joint", "hard"): "JointTracking-hard-v0: an unknown 2 kg payload, joint friction, encoders 1 ms late and noisy",
     ("cartesian", "hard"): "CartesianTracking-hard-v0: an unknown 2 kg payload, joint friction, encoders 1 ms late and noisy",
+    ("cartesian", "elastic"): "CartesianTracking-elastic-v0: the hard tier on elastic joints seen by motor-side encoders",
     ("peg", "hard"): "PegInHole-hard-v0: 0.1 mm, a 2 mm / 2° hole estimate, grasp and tilt errors, friction, F/T drift, 6 s",
     ("visual", "hard"): "VisualServo-hard-v0: a target on a 3–6 cm/s conveyor, a camera 2 frames late and noisy, calibration errors, unknown depth",
 }

@@ -1,7 +1,7 @@
 """`robot-envs tune`: a baseline's gains tuned with Optuna on an env's tuning seeds, with a budget in env steps.
 
 The search is over the gains a control engineer tunes, in natural units: the closed-loop ω_n (rad/s, log-uniform from
-a quarter to four times the robot's spec) and ζ (0.5–2) of every law built on a robot's spec, the constant gain λ
+a quarter to sixteen times the robot's spec, `OMEGA_N_RANGE`) and ζ (0.5–2) of every law built on a robot's spec, the constant gain λ
 (1/s, log-uniform up to 0.9/dt) of the visual laws, and whatever a controller's `Gains` adds in a `SEARCH` class
 attribute (name → ("log" | "float", low, high), or ("choice", values) for a switch such as a law's friction terms). The sampler is Optuna's TPE (seeded); a trial runs the baseline
 with zero residual on the tuning seeds one at a time and reports its running objective after each, so Optuna's
@@ -33,6 +33,11 @@ import numpy as np
 #: The file the best gains are written to in a study's directory.
 GAINS_FILE = "gains.json"
 STUDY_FILE = "study.db"
+#: ω_n's search range as factors of the robot's spec (12 rad/s on both robots: 3–192 rad/s). It was (1/4, 4) until
+#: every tracking tune ended at its ceiling (CartesianTracking-hard's `osc_pd_gravity` at 46 of 48 rad/s, while the
+#: same law at 150 rad/s has a fifth of the error there): a tuned baseline must not be held back by the search's edge.
+#: Gains past the stability limit score an unstable episode (the objective's worst) and are pruned.
+OMEGA_N_RANGE = (0.25, 16.0)
 
 
 @dataclass
@@ -61,7 +66,7 @@ def search_space(controller_cls, controller) -> dict[str, tuple]:
     space: dict[str, tuple[str, float, float]] = {}
     if {"omega_n", "zeta"} <= fields and hasattr(controller, "spec"):
         w = float(controller.spec.omega_n)
-        space.update(omega_n=("log", w / 4, 4 * w), zeta=("float", 0.5, 2.0))
+        space.update(omega_n=("log", w * OMEGA_N_RANGE[0], w * OMEGA_N_RANGE[1]), zeta=("float", 0.5, 2.0))
     if "gain" in fields and "adaptive" in fields:
         space["gain"] = ("log", 1.0, 0.9 / controller.dt)
     space.update(getattr(controller_cls.Gains, "SEARCH", {}))
