@@ -80,7 +80,8 @@ class CartesianTrackingEnv(ArmEnv):
 
     With a drive train on (`drive="rigid"` or `"elastic"`) three blocks of n follow, the motor-side sensors q_m (rad),
     q̇_m (rad/s) and the motor current i (A) (shape 5n + 38); blocks q, q̇ are then the motor encoders seen from the
-    joint, q_m/n and q̇_m/n (docs/drive_train.md).
+    joint, q_m/n_r and q̇_m/n_r, n_r the gear reduction (the notes' n_i; n is the number of joints here:
+    docs/drive_train.md).
 
     Of a rotation's two quaternions the observation carries the one in the home orientation's hemisphere, so
     it is continuous within 180° of home (a w ≥ 0 rule would flip all four components near the Panda's

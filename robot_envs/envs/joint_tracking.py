@@ -48,11 +48,12 @@ class JointTrackingEnv(ArmEnv):
 
     | block | symbol | meaning                                   | unit    |
     |-------|--------|-------------------------------------------|---------|
-    | 6     | q_m    | motor positions (n q with "rigid")         | rad     |
+    | 6     | q_m    | motor positions (n_r q with "rigid")       | rad     |
     | 7     | q̇_m    | motor velocities                          | rad/s   |
     | 8     | i      | motor currents (end of the physics step)  | A       |
 
-    and blocks 0–1 are the motor encoders seen from the joint, q_m/n and q̇_m/n (the links' q, q̇ with "rigid").
+    and blocks 0–1 are the motor encoders seen from the joint, q_m/n_r and q̇_m/n_r (the links' q, q̇ with "rigid"), n_r the
+    gear reduction (the notes' n_i; n stays the number of joints on this page).
     "Measured" carries the sensor noise where asked (`encoder_noise_std`, `velocity_noise_std`); the reward
     and `info` use the true state.
 
@@ -117,7 +118,7 @@ class JointTrackingEnv(ArmEnv):
     | `error_weight`, `error_scale` | `1.0`, `0.01` | reward: weight of the RMS tracking error, and the error (rad) that costs `error_weight` per step |
     | `action_weight` | `1e-3` | reward: weight of ‖a‖²/n |
     | `unstable_penalty` | `100.0` | the reward of a step that ends unstable is −`unstable_penalty` |
-    | `drive` | `"direct"` | `"direct"` (joint torque on the links), `"rigid"` or `"elastic"`: a DC motor, current loop and reduction per joint (docs/drive_train.md); the action's torque becomes the motor's current reference τ/(n K) |
+    | `drive` | `"direct"` | `"direct"` (joint torque on the links), `"rigid"` or `"elastic"`: a DC motor, current loop and reduction per joint (docs/drive_train.md); the action's torque becomes the motor's current reference τ/(n_r K) |
     | `drive_params` | `None` | per-joint drive overrides: a dict for every joint or a list of one per joint (keys: `robot_envs.sim.drive_params.OVERRIDE_KEYS`, e.g. `ratio`, `stiffness`, `current_bandwidth`) |
     | `render_mode` | `None` | `None`, `"rgb_array"` (a 480×360 frame of the arm and the task from `render()`), or `"human"` (PyBullet GUI; needs a display; one per process) |
 

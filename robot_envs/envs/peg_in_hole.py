@@ -129,11 +129,12 @@ class PegInHoleEnv(PegObservation, ArmEnv):
 
     | block | size | meaning | unit |
     |---|---|---|---|
-    | q_m | n | motor positions (n q with "rigid") | rad |
+    | q_m | n | motor positions (n_r q with "rigid") | rad |
     | q̇_m | n | motor velocities | rad/s |
     | i | n | motor currents (end of the physics step) | A |
 
-    and q, q̇ are the motor encoders seen from the joint, q_m/n and q̇_m/n (the links' q, q̇ with "rigid"): the
+    and q, q̇ are the motor encoders seen from the joint, q_m/n_r and q̇_m/n_r (the links' q, q̇ with "rigid"; n_r the gear reduction, the notes'
+    n_i, n the number of joints): the
     controller, the strategy's kinematics, the F/T driver's compensation and every tip block above are computed from
     them; the reward and `info` use the links' true state.
 
@@ -222,7 +223,7 @@ class PegInHoleEnv(PegObservation, ArmEnv):
     | `action_weight` | `1e-3` | reward: weight of ‖a‖²/dim |
     | `unstable_penalty` | `100.0` | the reward of a step that ends unstable is −`unstable_penalty` |
     | `render_mode` | `None` | `None`, `"rgb_array"` (480×360 close-up of the peg and the block), `"human"` |
-    | `drive` | `"direct"` | `"direct"` (joint torque on the links), `"rigid"` or `"elastic"`: a DC motor, current loop and reduction per joint (docs/drive_train.md); the controller's torque becomes the motor's current reference τ/(n K); the interaction controllers run unchanged and do not know the rotors. "rigid" puts the last physics step's contact and friction torque into the rotors' acceleration, so that the rotors' inertia n²J_m takes no share of a static force (docs/drive_train.md) |
+    | `drive` | `"direct"` | `"direct"` (joint torque on the links), `"rigid"` or `"elastic"`: a DC motor, current loop and reduction per joint (docs/drive_train.md); the controller's torque becomes the motor's current reference τ/(n_r K); the interaction controllers run unchanged and do not know the rotors. "rigid" puts the last physics step's contact and friction torque into the rotors' acceleration, so that the rotors' inertia n_r²J_m takes no share of a static force (docs/drive_train.md) |
     | `drive_params` | `None` | per-joint drive overrides, as JointTracking's (`robot_envs.sim.drive_params.OVERRIDE_KEYS`) |
 
     ## Version History
