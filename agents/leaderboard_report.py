@@ -162,12 +162,32 @@ def _verdicts(spec, rows: dict, baselines: dict, tune: dict | None) -> list[str]
         lines.append(f"Tuning ({tune['trials']} trials, {tune['env_steps']} env steps on tuning seeds {tune['seeds'][0]}–{tune['seeds'][-1]}): "
                      f"objective {tune['default_objective']:.4g} → {tune['objective']:.4g}, {kept} — tuned ≥ default on the tuning "
                      f"seeds: **{'met' if tune['objective'] >= tune['default_objective'] else 'not met'}**."
-                     + (f" (gains.json restored from {tune['restored_from']}.)" if tune.get("restored_from") else ""))
+                     + (f" (gains.json restored from {tune['restored_from']}.)" if tune.get("restored_from") else "")
+                     + "".join(f" {name} = {value:.4g} is at its search's {edge} bound ({bound:.4g}): the baseline may tune further there."
+                               for name, value, edge, bound in at_bounds(tune)))
     for policy, who in (("residual", "Residual"), ("residual_packaged", "Residual with the packaged config")):
         residual = rows.get(policy)
         if tuned is not None and residual is not None:
             lines.append(_target(spec, who, tuned, residual))
     return lines
+
+
+def at_bounds(tune: dict, margin: float = 0.05) -> list[tuple[str, float, str, float]]:
+    """The tuned gains within `margin` of their search range's edge (a fraction of the range, in log for a log range):
+    (name, value, "lower" | "upper", bound) — a tune that ended there did not find the gain's best."""
+    out = []
+    for name, value in (tune.get("gains") or {}).items():
+        entry = (tune.get("space") or {}).get(name)
+        if not entry or entry[0] not in ("log", "float") or isinstance(value, bool) or not isinstance(value, (int, float)):
+            continue
+        kind, low, high = entry
+        f = (lambda x: math.log(x)) if kind == "log" else (lambda x: x)
+        where = (f(value) - f(low)) / (f(high) - f(low))
+        if where >= 1 - margin:
+            out.append((name, float(value), "upper", float(high)))
+        elif where <= margin:
+            out.append((name, float(value), "lower", float(low)))
+    return out
 
 
 def _target(spec, who: str, tuned: dict, residual: dict) -> str:
@@ -368,7 +388,16 @@ NOTES = {
                      "`computed_torque` at its default gains), re-quoted against the baseline tuned with the agent's budget.",
 }
 
+_NARROW = ("Superseded: tuned while `robot-envs tune` searched ω_n only up to 4× the robot's spec (48 rad/s), and this "
+           "tune ended at that ceiling; the command above now searches up to 16× (robot_envs.tools.tune.OMEGA_N_RANGE), "
+           "and its leaderboard is the section of the same name without `_narrow`. Kept because the docs quoted it.")
+
 SUPERSEDED = {
+    "joint_payload_narrow": _NARROW,
+    "cartesian_hard_narrow": _NARROW,
+    "cartesian_hard_oid": ("Not the tier's best law: `osc_inverse_dynamics` tuned the same way, to compare with "
+                           "`osc_pd_gravity`, while `robot-envs tune` searched ω_n only up to 4× the robot's spec (48 rad/s); "
+                           "this tune ended at that ceiling (47.7). Not re-run with the wider search."),
     "joint_hard_nofriction": ("Superseded: run before `robot-envs tune` searched the adaptive law's friction switch and "
                               "adaptation rates (its tune stage searched ω_n and ζ only; the command above now runs the new "
                               "search). With friction=True the tuned law is ~3× better on tuning seeds, so this baseline was "

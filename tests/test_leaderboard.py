@@ -254,3 +254,16 @@ def test_median_interval_is_the_order_statistics_and_survives_a_diverged_episode
         _, lo, hi = median_ci(sample)
         hits += lo <= math.log(2) <= hi
     assert hits / 400 >= 0.93
+
+
+def test_at_bounds_flags_a_gain_the_tune_left_at_its_search_edge():
+    """A tuned gain within 5 % of its range's edge (log-scaled for a log range) is flagged with its edge; interior
+    gains, switches and choices are not."""
+    from agents.leaderboard_report import at_bounds
+
+    tune = {"gains": {"omega_n": 190.3, "zeta": 0.52, "adaptation_rate": 10.0, "friction": True},
+            "space": {"omega_n": ["log", 3.0, 192.0], "zeta": ["float", 0.5, 2.0], "adaptation_rate": ["log", 1.0, 100.0],
+                      "friction": ["choice", [False, True]]}}
+    assert at_bounds(tune) == [("omega_n", 190.3, "upper", 192.0), ("zeta", 0.52, "lower", 0.5)]
+    assert at_bounds({**tune, "gains": {"omega_n": 150.0, "zeta": 1.0}}) == []  # log(150/3)/log(64) = 0.94: inside
+    assert at_bounds({"gains": {}, "space": tune["space"]}) == [] and at_bounds({"gains": {"omega_n": 47.7}}) == []
