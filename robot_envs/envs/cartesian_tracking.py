@@ -49,6 +49,11 @@ class CartesianTrackingEnv(ArmEnv):
     `controller=<name>` runs a baseline at every physics step and the action is a residual in its command
     space, so a zero action reproduces the baseline (tested against a plain loop). The plant and its
     uncertainty options are those of JointTracking-v0 (the two share `robot_envs/envs/base.py`).
+    Two benchmark tiers (robot_envs.tasks.tiers; docs/benchmark.md gives each cause's source and the leaderboards):
+    `gymnasium.make("robot_envs/CartesianTracking-hard-v0")` (key `cartesian_hard`, `TRACKING_HARD`) — an unknown
+    2 kg payload, joint friction, encoders 1 ms late and noisy — and `"robot_envs/CartesianTracking-elastic-v0"`
+    (key `cartesian_elastic`, `TRACKING_ELASTIC`): the same on elastic joints behind motor-side encoders
+    (`drive="elastic"`), the tier where a tuned PD cannot buy its error away with gain.
 
     ## Paths
     `path=`: `circle` (default), `lemniscate` (Gerono, crossing at the centre), `line` (back and forth

@@ -24,6 +24,9 @@ class JointTrackingEnv(ArmEnv):
     control in PyBullet. The physics runs at 1 kHz; the agent acts at 50 Hz. With `controller=<name>` a
     classical controller of the notes runs at every physics step and the action is a residual torque added
     to its output, so a zero action reproduces the baseline bit for bit (tested against a plain loop).
+    `gymnasium.make("robot_envs/JointTracking-hard-v0")` (key `joint_hard`; robot_envs.tasks.tiers.TRACKING_HARD)
+    is the benchmark's hard tier: an unknown 2 kg payload, joint friction, encoders 1 ms late and noisy
+    (docs/benchmark.md: each cause's source, the leaderboard).
 
     ## Action Space
     `Box(-1, 1, (n,), float32)`, n = arm joints (7 for panda and kuka_iiwa). Index i acts on joint i (URDF
