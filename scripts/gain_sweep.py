@@ -1,0 +1,91 @@
+"""A baseline's error against its closed-loop ω_n, on several envs or tiers, the same seeds: where gain alone buys
+the error away (a static offset falls as 1/ω_n²) and where something bounds it (instability, an elastic joint).
+
+    python scripts/gain_sweep.py --envs cartesian,cartesian_hard,cartesian_elastic --controller osc_pd_gravity \\
+        --omega-n 12,20,30,46,70,100,150,220 --zeta 1.0 --seeds 0-2 --workers 2 --out docs/results/tiers/cartesian_gain_sweep.json
+
+Seeds are tuning seeds (this is an analysis of a tier's design, not a benchmark figure). Each cell is the mean over
+the seeds of the env's metric (a tracking error; an unstable episode makes it inf). A line per finished cell; `--out`
+keeps every episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _seeds(text: str) -> list[int]:
+    out = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b) + 1)) if b else [int(a)]
+    return out
+
+
+def _episode(job):
+    import robot_envs  # noqa: F401
+    from robot_envs.core.env_table import ENVS
+    from robot_envs.tools.tune import run_episode
+
+    env, controller, omega_n, zeta, seed = job
+    spec = ENVS[env]
+    metrics, _ = run_episode(spec, controller, {"omega_n": omega_n, "zeta": zeta}, {}, seed)
+    value = float(metrics[spec.metric.name]) if not metrics.get("unstable") else float("inf")
+    return env, omega_n, seed, value
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--envs", required=True, help="comma-separated env-table keys (an env and its tiers)")
+    parser.add_argument("--controller", required=True)
+    parser.add_argument("--omega-n", required=True, help="comma-separated ω_n values (rad/s)")
+    parser.add_argument("--zeta", type=float, default=1.0)
+    parser.add_argument("--seeds", default="0-2")
+    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--out")
+    args = parser.parse_args(argv)
+
+    import robot_envs  # noqa: F401
+    from robot_envs.core.env_table import ENVS
+
+    envs = args.envs.split(",")
+    for env in envs:
+        if env not in ENVS:
+            parser.error(f"unknown env {env!r}; choose from {', '.join(ENVS)}")
+        if ENVS[env].success:
+            parser.error(f"{env} is judged by a success rate; this sweep is for a tracking error")
+    omegas, seeds = [float(w) for w in args.omega_n.split(",")], _seeds(args.seeds)
+    jobs = [(env, args.controller, w, args.zeta, s) for env in envs for w in omegas for s in seeds]
+    cells: dict = {}
+    with ProcessPoolExecutor(max(1, args.workers)) as pool:
+        for env, w, seed, value in pool.map(_episode, jobs):
+            cells.setdefault((env, w), {})[seed] = value
+            if len(cells[(env, w)]) == len(seeds):
+                values = list(cells[(env, w)].values())
+                unit = ENVS[env].metric.unit
+                print(f"{env:20s} omega_n {w:7.1f}  mean {np.mean(values):.4g} {unit}  per seed {[f'{v:.3g}' for v in values]}", flush=True)
+    print(f"\n{ENVS[envs[0]].metric.name} ({ENVS[envs[0]].metric.unit}), mean over seeds {seeds[0]}–{seeds[-1]}, "
+          f"{args.controller}, zeta {args.zeta}")
+    print("| ω_n (rad/s) | " + " | ".join(envs) + " |")
+    print("|---|" + "---|" * len(envs))
+    for w in omegas:
+        print(f"| {w:g} | " + " | ".join(f"{np.mean(list(cells[(env, w)].values())):.3g}" for env in envs) + " |")
+    if args.out:
+        os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+        with open(args.out, "w") as f:
+            json.dump({"controller": args.controller, "zeta": args.zeta, "seeds": seeds, "omega_n": omegas,
+                       "cells": [{"env": env, "omega_n": w, "per_seed": {str(k): v for k, v in cells[(env, w)].items()}}
+                                 for env in envs for w in omegas]}, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
