@@ -395,9 +395,6 @@ _NARROW = ("Superseded: tuned while `robot-envs tune` searched ω_n only up to 4
 SUPERSEDED = {
     "joint_payload_narrow": _NARROW,
     "cartesian_hard_narrow": _NARROW,
-    "cartesian_hard_oid": ("Not the tier's best law: `osc_inverse_dynamics` tuned the same way, to compare with "
-                           "`osc_pd_gravity`, while `robot-envs tune` searched ω_n only up to 4× the robot's spec (48 rad/s); "
-                           "this tune ended at that ceiling (47.7). Not re-run with the wider search."),
     "joint_hard_nofriction": ("Superseded: run before `robot-envs tune` searched the adaptive law's friction switch and "
                               "adaptation rates (its tune stage searched ω_n and ζ only; the command above now runs the new "
                               "search). With friction=True the tuned law is ~3× better on tuning seeds, so this baseline was "
