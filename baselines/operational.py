@@ -40,10 +40,17 @@ class OSCGains:
     null-space joint damping τ_N = −k_N (B − JᵀΛJ) q̇ (default 2ζω_n); damping: "error" (K_D(x̄̇ − Jq̇), the
     damping of the velocity error, as the joint-space pd_gravity's K_D q̃̇; default) or "velocity" (−K_D J q̇,
     the notes' regulator, which also damps the desired motion: a lag of about K_D x̄̇/K_P = 2ζ‖x̄̇‖/ω_n on a
-    moving pose). The two agree at a fixed pose (x̄̇ = 0), where the Lyapunov argument holds."""
+    moving pose). The two agree at a fixed pose (x̄̇ = 0), where the Lyapunov argument holds. scaling: which λ the
+    spec's gains are scaled by — "block" (default: the mean translational and the mean rotational diagonal of
+    Λ(q₀)) or "axis" (each task axis its own diagonal entry Λ_ii(q₀)). On the Panda Λ's rotational diagonal at home
+    is (0.147, 0.390, 0.008) kg·m²: "block" makes the roll axis 23× stiffer than ω_n asks, so at 1 kHz its damping
+    rate 2ζω_n · 23 passes the explicit step's limit near ζω_n ≈ 45 s⁻¹ and the orientation loop chatters (docs/
+    benchmark.md); "axis" keeps every axis at ω_n."""
 
     #: The units of the gains `robot-envs gains` prints: the controller's attributes of these names.
     UNITS: ClassVar[dict[str, str]] = {"kp": "N/m ×3, N·m/rad ×3", "kd": "N·s/m ×3, N·m·s/rad ×3", "null_damping": "1/s"}
+    #: `robot-envs tune` searches the scaling too (beside the spec's ω_n and ζ).
+    SEARCH: ClassVar[dict[str, tuple]] = {"scaling": ("choice", ("block", "axis"))}
 
     omega_n: float | None = None
     zeta: float | None = None
@@ -51,9 +58,11 @@ class OSCGains:
     kd: Vector = None
     null_damping: float | None = None
     damping: str = "error"
+    scaling: str = "block"
 
 
 DAMPING = ("error", "velocity")
+SCALING = ("block", "axis")
 
 
 def task_axes(value, default: np.ndarray, name: str) -> np.ndarray:
@@ -87,11 +96,16 @@ class OSCPDGravity(BaseController):
         model, g, s = self.model, self.gains, self.spec
         _, _, J0 = model.ee_kinematics(model.home)
         lam = np.diag(task_inertia(J0, model.inertia_matrix(model.home)))
-        lam_p, lam_o = float(lam[:3].mean()), float(lam[3:].mean())
+        if g.scaling not in SCALING:
+            raise ValueError(f"unknown scaling '{g.scaling}'; choose one of: {', '.join(SCALING)}")
+        if g.scaling == "axis":
+            scale = lam.copy()
+        else:
+            scale = np.r_[np.full(3, float(lam[:3].mean())), np.full(3, float(lam[3:].mean()))]
         w, z = s.omega_n, s.zeta
         pick = lambda value, default: float(default if value is None else value)  # noqa: E731
-        kp = task_axes(g.kp, np.r_[np.full(3, w * w * lam_p), np.full(3, w * w * lam_o)], "kp")
-        kd = task_axes(g.kd, np.r_[np.full(3, 2 * z * w * lam_p), np.full(3, 2 * z * w * lam_o)], "kd")
+        kp = task_axes(g.kp, w * w * scale, "kp")
+        kd = task_axes(g.kd, 2 * z * w * scale, "kd")
         if not (np.all(kp > 0) and np.all(kd > 0)):
             raise ValueError(f"stiffness and damping must be > 0, got kp={kp}, kd={kd}")
         self.kp, self.kd = kp, kd

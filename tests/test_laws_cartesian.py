@@ -231,6 +231,24 @@ def test_osc_pd_gravity_law(model):
                                                               "damping on Jq̇ only": model.gravity(q) + J.T @ (kp * _pose_error(model, q, ref) - kd * (J @ qd)) + null})
 
 
+@pytest.mark.parametrize("scaling", ["block", "axis"])
+def test_osc_pd_gravity_spec_gains_scale_with_the_task_inertia_at_home(model, scaling):
+    """K_P = ω_n² λ, K_D = 2ζω_n λ, λ from Λ(q₀) = (J B⁻¹ Jᵀ)⁻¹ at home: each block's mean diagonal ("block") or
+    each axis's own diagonal ("axis"); a wrong λ (the other scaling, Λ at another q, B for Λ) misses by far."""
+    w, z = 37.0, 0.8
+    ctrl = baselines.make("osc_pd_gravity", model, DT, omega_n=w, zeta=z, scaling=scaling)
+    J, B = model.jacobian(model.home), model.inertia_matrix(model.home)
+    diag = np.diag(np.linalg.inv(J @ np.linalg.inv(B) @ J.T))
+    block = np.r_[np.full(3, diag[:3].mean()), np.full(3, diag[3:].mean())]
+    lam = diag if scaling == "axis" else block
+    np.testing.assert_allclose(ctrl.kp, w * w * lam, rtol=1e-9)
+    np.testing.assert_allclose(ctrl.kd, 2 * z * w * lam, rtol=1e-9)
+    other = block if scaling == "axis" else diag
+    assert np.max(np.abs(ctrl.kp / (w * w * other) - 1)) > 0.5  # the two scalings differ on this arm's rotation axes
+    with pytest.raises(ValueError, match="unknown scaling 'diag'; choose one of: block, axis"):
+        baselines.make("osc_pd_gravity", model, DT, scaling="diag")
+
+
 @pytest.mark.parametrize("name", ["osc_pd_gravity", "osc_inverse_dynamics"])
 def test_osc_residual_is_added_to_the_torque_exactly(model, name):
     plain, with_r = (baselines.make(name, model, DT) for _ in range(2))
