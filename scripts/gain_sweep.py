@@ -22,13 +22,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-
-def _seeds(text: str) -> list[int]:
-    out = []
-    for part in text.split(","):
-        a, _, b = part.partition("-")
-        out += list(range(int(a), int(b) + 1)) if b else [int(a)]
-    return out
+from robot_envs.tools.cli_args import seed_list  # noqa: E402
 
 
 def _episode(job):
@@ -64,7 +58,7 @@ def main(argv=None) -> int:
             parser.error(f"unknown env {env!r}; choose from {', '.join(ENVS)}")
         if ENVS[env].success:
             parser.error(f"{env} is judged by a success rate; this sweep is for a tracking error")
-    omegas, seeds = [float(w) for w in args.omega_n.split(",")], _seeds(args.seeds)
+    omegas, seeds = [float(w) for w in args.omega_n.split(",")], list(seed_list(args.seeds))
     extra = json.loads(args.gains)
     jobs = [(env, args.controller, w, args.zeta, s, extra) for env in envs for w in omegas for s in seeds]
     cells: dict = {}

@@ -22,6 +22,7 @@ import numpy as np
 import robot_envs  # noqa: F401  (registers the envs)
 from agents.evaluation import run_episode
 from robot_envs.core.env_table import ENVS
+from robot_envs.tools.cli_args import seed_list
 
 
 def explore(env_key: str, controller: str, gains: dict, scale: float, std: float, seeds, rng_seed: int = 0) -> dict:
@@ -45,11 +46,6 @@ def explore(env_key: str, controller: str, gains: dict, scale: float, std: float
             "unstable": unstable, "episodes": len(errors), "estimate_moved": float(np.median(moved)) if moved else None}
 
 
-def _seeds(text: str) -> list[int]:
-    a, _, b = text.partition("-")
-    return list(range(int(a), int(b or a) + 1))
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--env", default="joint_hard")
@@ -63,7 +59,7 @@ def main() -> None:
     if os.path.exists(report):
         with open(report) as f:
             gains = json.load(f)["tune"]["gains"]
-    seeds = _seeds(args.seeds)
+    seeds = list(seed_list(args.seeds))
     rows = [explore(args.env, args.controller, gains, 1.0, 0.0, seeds)]
     rows += [explore(args.env, args.controller, gains, float(s), args.std, seeds) for s in args.scales.split(",")]
     print(f"{args.env}, {args.controller} ({'gains of ' + report if gains else 'default gains'}), seeds {seeds[0]}–{seeds[-1]}")

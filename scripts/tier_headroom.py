@@ -28,13 +28,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-
-def _seeds(text: str) -> list[int]:
-    out = []
-    for part in text.split(","):
-        a, _, b = part.partition("-")
-        out += list(range(int(a), int(b) + 1)) if b else [int(a)]
-    return out
+from robot_envs.tools.cli_args import seed_list  # noqa: E402
 
 
 def _episode(job):
@@ -68,7 +62,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", required=True)
     parser.add_argument("--tier", default="hard")
-    parser.add_argument("--seeds", type=_seeds, required=True)
+    parser.add_argument("--seeds", type=lambda text: list(seed_list(text)), required=True)
     parser.add_argument("--controllers", help="comma-separated (default: every controller of the env)")
     parser.add_argument("--gains", action="append", default=[], help="a gains.json of robot-envs tune (repeatable)")
     parser.add_argument("--runs", default="default,tier,tuned", help="which of default (the default env), tier "

@@ -31,6 +31,8 @@ def _seeds(text: str) -> tuple[int, ...]:
 
 
 _seeds.__name__ = "seed list"
+#: The seed-list parser for scripts (`python scripts/…  --seeds 0-9,20`), the CLI's own.
+seed_list = _seeds
 
 
 def _bench_gains(args, controller) -> dict:
