@@ -4,6 +4,8 @@ the error away (a static offset falls as 1/ω_n²) and where something bounds it
     python scripts/gain_sweep.py --envs cartesian,cartesian_hard,cartesian_elastic --controller osc_pd_gravity \\
         --omega-n 12,20,30,46,70,100,150,220 --zeta 1.0 --seeds 0-2 --workers 2 --out docs/results/tiers/cartesian_gain_sweep.json
     python scripts/gain_sweep.py ... --gains '{"scaling": "axis"}'   # osc_pd_gravity's per-axis scaling
+    python scripts/gain_sweep.py --envs cartesian --controller osc_pd_gravity --omega-n 30,70 --seeds 0 \
+        --metric rms_orientation_error [--gains '{"scaling": "axis"}']      # the roll axis's chatter
 
 Seeds are tuning seeds (this is an analysis of a tier's design, not a benchmark figure). Each cell is the mean over
 the seeds of the env's metric (a tracking error; an unstable episode makes it inf). A line per finished cell; `--out`
@@ -30,10 +32,10 @@ def _episode(job):
     from robot_envs.core.env_table import ENVS
     from robot_envs.tools.tune import run_episode
 
-    env, controller, omega_n, zeta, seed, extra = job
+    env, controller, omega_n, zeta, seed, extra, metric = job
     spec = ENVS[env]
     metrics, _ = run_episode(spec, controller, {"omega_n": omega_n, "zeta": zeta, **extra}, {}, seed)
-    value = float(metrics[spec.metric.name]) if not metrics.get("unstable") else float("inf")
+    value = float(metrics[metric or spec.metric.name]) if not metrics.get("unstable") else float("inf")
     return env, omega_n, seed, value
 
 
@@ -45,6 +47,7 @@ def main(argv=None) -> int:
     parser.add_argument("--zeta", type=float, default=1.0)
     parser.add_argument("--seeds", default="0-2")
     parser.add_argument("--gains", default="{}", help="more gains as a JSON object, e.g. '{\"scaling\": \"axis\"}'")
+    parser.add_argument("--metric", help="an episode metric other than the env's (e.g. rms_orientation_error)")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--out")
     args = parser.parse_args(argv)
@@ -60,16 +63,16 @@ def main(argv=None) -> int:
             parser.error(f"{env} is judged by a success rate; this sweep is for a tracking error")
     omegas, seeds = [float(w) for w in args.omega_n.split(",")], list(seed_list(args.seeds))
     extra = json.loads(args.gains)
-    jobs = [(env, args.controller, w, args.zeta, s, extra) for env in envs for w in omegas for s in seeds]
+    jobs = [(env, args.controller, w, args.zeta, s, extra, args.metric) for env in envs for w in omegas for s in seeds]
     cells: dict = {}
     with ProcessPoolExecutor(max(1, args.workers)) as pool:
         for env, w, seed, value in pool.map(_episode, jobs):
             cells.setdefault((env, w), {})[seed] = value
             if len(cells[(env, w)]) == len(seeds):
                 values = list(cells[(env, w)].values())
-                unit = ENVS[env].metric.unit
+                unit = "" if args.metric else ENVS[env].metric.unit
                 print(f"{env:20s} omega_n {w:7.1f}  mean {np.mean(values):.4g} {unit}  per seed {[f'{v:.3g}' for v in values]}", flush=True)
-    print(f"\n{ENVS[envs[0]].metric.name} ({ENVS[envs[0]].metric.unit}), mean over seeds {seeds[0]}–{seeds[-1]}, "
+    print(f"\n{args.metric or ENVS[envs[0]].metric.name} ({'' if args.metric else ENVS[envs[0]].metric.unit}), mean over seeds {seeds[0]}–{seeds[-1]}, "
           f"{args.controller}, zeta {args.zeta}" + (f", {extra}" if extra else ""))
     print("| ω_n (rad/s) | " + " | ".join(envs) + " |")
     print("|---|" + "---|" * len(envs))
@@ -78,7 +81,7 @@ def main(argv=None) -> int:
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
         with open(args.out, "w") as f:
-            json.dump({"controller": args.controller, "zeta": args.zeta, "gains": extra, "seeds": seeds, "omega_n": omegas,
+            json.dump({"controller": args.controller, "zeta": args.zeta, "gains": extra, "metric": args.metric, "seeds": seeds, "omega_n": omegas,
                        "cells": [{"env": env, "omega_n": w, "per_seed": {str(k): v for k, v in cells[(env, w)].items()}}
                                  for env in envs for w in omegas]}, f, indent=1)
     return 0

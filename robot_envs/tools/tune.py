@@ -34,7 +34,8 @@ import numpy as np
 GAINS_FILE = "gains.json"
 STUDY_FILE = "study.db"
 #: ω_n's search range as factors of the robot's spec (12 rad/s on both robots: 3–192 rad/s). It was (1/4, 4) until
-#: every tracking tune ended at its ceiling (CartesianTracking-hard's `osc_pd_gravity` at 46 of 48 rad/s, while the
+#: every CartesianTracking tune and the payload case's ended at its ceiling (CartesianTracking-hard's `osc_pd_gravity`
+#: at 46 of 48 rad/s, while the
 #: same law at 150 rad/s has a fifth of the error there): a tuned baseline must not be held back by the search's edge.
 #: Gains past the stability limit score an unstable episode (the objective's worst) and are pruned.
 OMEGA_N_RANGE = (0.25, 16.0)
