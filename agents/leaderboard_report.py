@@ -396,9 +396,9 @@ SUPERSEDED = {
     "joint_payload_narrow": _NARROW,
     "cartesian_hard_narrow": _NARROW,
     "cartesian_elastic_block": ("Superseded: tuned before `robot-envs tune` searched `osc_pd_gravity`'s gain scaling "
-                                "(`scaling`, 'block' or 'axis': docs/cartesian_tracking.md), with the block scaling whose roll "
-                                "axis chatters at high gain, on the nominal env too (its nominal row's 0.49 mm); the command "
-                                "above now searches the switch, and its leaderboard will be the section `cartesian_elastic`."),
+                                "(`scaling`, 'block' or 'axis': docs/cartesian_tracking.md); the command above now searches "
+                                "the switch (its re-tune chose 'block' again, at other gains), and its leaderboard will be the "
+                                "section `cartesian_elastic`."),
     "joint_hard_nofriction": ("Superseded: run before `robot-envs tune` searched the adaptive law's friction switch and "
                               "adaptation rates (its tune stage searched ω_n and ζ only; the command above now runs the new "
                               "search). With friction=True the tuned law is ~3× better on tuning seeds, so this baseline was "

@@ -83,8 +83,7 @@ TRACKING_HARD = {
 #:
 #: Why it exists: on CartesianTracking-hard a PD with gravity compensation tuned up to its stability limit (ω_n ≈
 #: 150–180 rad/s with the block gain scaling on the direct-drive plant with 1 ms of encoder delay) tracks as well as on
-#: the nominal env, so
-#: that tier leaves a tuned baseline no room (docs/benchmark.md). An elastic transmission is what bounds a real
+#: the nominal env, so that tier leaves a tuned baseline no room (docs/benchmark.md). An elastic transmission is what bounds a real
 #: arm's bandwidth: measured (`scripts/gain_sweep.py`, tuning seeds 0–2, `osc_pd_gravity`, ζ 1) the error stays
 #: 1.4–2.3 mm from ω_n 70 to 150 rad/s with either gain scaling (least at 70–100), while the hard tier's falls to
 #: 0.26–0.29 mm.
