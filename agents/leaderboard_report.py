@@ -181,7 +181,7 @@ def at_bounds(tune: dict, margin: float = 0.05) -> list[tuple[str, float, str, f
         if not entry or entry[0] not in ("log", "float") or isinstance(value, bool) or not isinstance(value, (int, float)):
             continue
         kind, low, high = entry
-        f = (lambda x: math.log(x)) if kind == "log" else (lambda x: x)
+        f = math.log if kind == "log" else float
         where = (f(value) - f(low)) / (f(high) - f(low))
         if where >= 1 - margin:
             out.append((name, float(value), "upper", float(high)))

@@ -94,14 +94,11 @@ class OSCPDGravity(BaseController):
 
     def setup(self):
         model, g, s = self.model, self.gains, self.spec
-        _, _, J0 = model.ee_kinematics(model.home)
-        lam = np.diag(task_inertia(J0, model.inertia_matrix(model.home)))
         if g.scaling not in SCALING:
             raise ValueError(f"unknown scaling '{g.scaling}'; choose one of: {', '.join(SCALING)}")
-        if g.scaling == "axis":
-            scale = lam.copy()
-        else:
-            scale = np.r_[np.full(3, float(lam[:3].mean())), np.full(3, float(lam[3:].mean()))]
+        _, _, J0 = model.ee_kinematics(model.home)
+        lam = np.diag(task_inertia(J0, model.inertia_matrix(model.home)))
+        scale = lam if g.scaling == "axis" else np.repeat([lam[:3].mean(), lam[3:].mean()], 3)
         w, z = s.omega_n, s.zeta
         pick = lambda value, default: float(default if value is None else value)  # noqa: E731
         kp = task_axes(g.kp, w * w * scale, "kp")
